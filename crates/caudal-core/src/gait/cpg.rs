@@ -1,0 +1,169 @@
+//! The central pattern generator of eq. (3.1): a chain of phase oscillators with nearest-
+//! neighbour coupling, and critically damped second-order filters for amplitude and bias:
+//!
+//! γ̇ᵢ = 2π fᵢ + Σⱼ Cᵢⱼ aⱼ sin(γⱼ − γᵢ − Γᵢⱼ),
+//! äᵢ = λ₁(λ₁/4 (Aᵢ − aᵢ) − ȧᵢ),  b̈ᵢ = λ₂(λ₂/4 (Bᵢ − bᵢ) − ḃᵢ),  θᵢ = bᵢ + aᵢ sin γᵢ.
+//!
+//! Phase biases follow a posterior lag: Γᵢ,ᵢ₊₁ = −ξ, Γᵢ₊₁,ᵢ = +ξ, so joint i+1 lags joint i by ξ.
+//! Amplitudes are in radians, so the coupling term `Cᵢⱼ aⱼ` is in rad/s per rad.
+
+use super::Gait;
+use crate::multibody::JointCommand;
+use std::f64::consts::TAU;
+
+/// Targets and gains of one CPG.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CpgParams {
+    /// Target frequency of every oscillator, Hz.
+    pub frequency: f64,
+    /// Target amplitude per oscillator, rad.
+    pub amplitude: Vec<f64>,
+    /// Target bias per oscillator, rad.
+    pub bias: Vec<f64>,
+    /// Phase lag between neighbours ξ, rad.
+    pub phase_lag: f64,
+    /// Coupling weight Cᵢⱼ between neighbours, 1/s.
+    pub coupling: f64,
+    /// Amplitude filter gain λ₁, 1/s.
+    pub lambda_amplitude: f64,
+    /// Bias filter gain λ₂, 1/s.
+    pub lambda_bias: f64,
+}
+
+/// The CPG of eq. (3.1). State per oscillator: `[γ, a, ȧ, b, ḃ]`.
+#[derive(Clone, Debug)]
+pub struct Cpg {
+    p: CpgParams,
+    /// Initial phases; default: already at the locked pattern.
+    initial_phase: Vec<f64>,
+    /// Initial amplitudes and biases; default zero (a smooth start).
+    initial_ab: Vec<(f64, f64)>,
+}
+
+impl Cpg {
+    /// A CPG starting at rest (zero amplitude and bias) with phases on the locked pattern.
+    pub fn new(p: CpgParams) -> Self {
+        let n = p.amplitude.len();
+        let initial_phase = (0..n).map(|i| -(i as f64) * p.phase_lag).collect();
+        Self {
+            initial_ab: vec![(0.0, 0.0); n],
+            initial_phase,
+            p,
+        }
+    }
+    /// Start from the given phases (e.g. random, to test locking).
+    pub fn with_initial_phases(mut self, phases: Vec<f64>) -> Self {
+        self.initial_phase = phases;
+        self
+    }
+    /// Start with the filters already at their targets (no ramp-up).
+    pub fn started(mut self) -> Self {
+        self.initial_ab = self
+            .p
+            .amplitude
+            .iter()
+            .zip(&self.p.bias)
+            .map(|(&a, &b)| (a, b))
+            .collect();
+        self
+    }
+    /// Parameters.
+    pub fn params(&self) -> &CpgParams {
+        &self.p
+    }
+    fn n(&self) -> usize {
+        self.p.amplitude.len()
+    }
+    /// Phase bias Γᵢⱼ for neighbours.
+    fn gamma_bias(&self, i: usize, j: usize) -> f64 {
+        if j == i + 1 {
+            -self.p.phase_lag
+        } else {
+            self.p.phase_lag
+        }
+    }
+    /// Phase rates γ̇ and their derivatives γ̈ into the given buffers.
+    fn phase_rates(&self, s: &[f64], rate: &mut [f64], rate_d: Option<&mut [f64]>) {
+        let n = self.n();
+        let w = TAU * self.p.frequency;
+        for i in 0..n {
+            let gi = s[5 * i];
+            let mut r = w;
+            for j in [i.wrapping_sub(1), i + 1] {
+                if j < n {
+                    let d = s[5 * j] - gi - self.gamma_bias(i, j);
+                    r += self.p.coupling * s[5 * j + 1] * d.sin();
+                }
+            }
+            rate[i] = r;
+        }
+        if let Some(rd) = rate_d {
+            for i in 0..n {
+                let gi = s[5 * i];
+                let mut r = 0.0;
+                for j in [i.wrapping_sub(1), i + 1] {
+                    if j < n {
+                        let d = s[5 * j] - gi - self.gamma_bias(i, j);
+                        r += self.p.coupling
+                            * (s[5 * j + 2] * d.sin() + s[5 * j + 1] * d.cos() * (rate[j] - rate[i]));
+                    }
+                }
+                rd[i] = r;
+            }
+        }
+    }
+}
+
+/// Most oscillators a CPG may have (stack buffers).
+pub const MAX_OSCILLATORS: usize = 32;
+
+impl Gait for Cpg {
+    fn channels(&self) -> usize {
+        self.n()
+    }
+    fn states(&self) -> usize {
+        5 * self.n()
+    }
+    fn init(&self, s: &mut [f64]) {
+        for i in 0..self.n() {
+            let (a, b) = self.initial_ab[i];
+            s[5 * i..5 * i + 5].copy_from_slice(&[self.initial_phase[i], a, 0.0, b, 0.0]);
+        }
+    }
+    fn derivative(&self, _t: f64, s: &[f64], d: &mut [f64]) {
+        let n = self.n();
+        let mut rate = [0.0; MAX_OSCILLATORS];
+        self.phase_rates(s, &mut rate[..n], None);
+        let (l1, l2) = (self.p.lambda_amplitude, self.p.lambda_bias);
+        for i in 0..n {
+            let (a, ad, b, bd) = (s[5 * i + 1], s[5 * i + 2], s[5 * i + 3], s[5 * i + 4]);
+            d[5 * i] = rate[i];
+            d[5 * i + 1] = ad;
+            d[5 * i + 2] = l1 * (l1 / 4.0 * (self.p.amplitude[i] - a) - ad);
+            d[5 * i + 3] = bd;
+            d[5 * i + 4] = l2 * (l2 / 4.0 * (self.p.bias[i] - b) - bd);
+        }
+    }
+    fn commands(&self, _t: f64, s: &[f64], out: &mut [JointCommand]) {
+        let n = self.n();
+        let mut rate = [0.0; MAX_OSCILLATORS];
+        let mut rate_d = [0.0; MAX_OSCILLATORS];
+        self.phase_rates(s, &mut rate[..n], Some(&mut rate_d[..n]));
+        let (l1, l2) = (self.p.lambda_amplitude, self.p.lambda_bias);
+        for i in 0..n {
+            let (g, a, ad, b, bd) = (s[5 * i], s[5 * i + 1], s[5 * i + 2], s[5 * i + 3], s[5 * i + 4]);
+            let add = l1 * (l1 / 4.0 * (self.p.amplitude[i] - a) - ad);
+            let bdd = l2 * (l2 / 4.0 * (self.p.bias[i] - b) - bd);
+            let (sg, cg) = g.sin_cos();
+            let (gd, gdd) = (rate[i], rate_d[i]);
+            out[i] = JointCommand {
+                angle: b + a * sg,
+                rate: bd + ad * sg + a * cg * gd,
+                accel: bdd + add * sg + 2.0 * ad * cg * gd - a * sg * gd * gd + a * cg * gdd,
+            };
+        }
+    }
+    fn period(&self) -> f64 {
+        1.0 / self.p.frequency
+    }
+}

@@ -1,0 +1,28 @@
+//! # caudal-core
+//!
+//! Physics and control for body-and-caudal-fin swimming robots, with no I/O:
+//!
+//! - [`hydro`]: drag and added mass per body (eqs. 3.9–3.17);
+//! - [`multibody`]: the planar tree of bodies with prescribed, spring and servo joints, its
+//!   mass matrix (rigid plus added inertia) and loads;
+//! - [`actuator`]: servo torque–speed limits and electrical power;
+//! - [`gait`]: the CPG of eq. (3.1) and the travelling wave of eqs. (2.1)–(2.3);
+//! - [`sim`]: the stiff (Rosenbrock-W) integrator and uniform sampling;
+//! - [`metrics`]: steady speed, power (3.26), CoT (3.24, 4.35), stride, turning, thrust.
+//!
+//! Robots are assembled from files by the `caudal-robots` crate; this crate only knows bodies.
+
+pub mod actuator;
+pub mod gait;
+pub mod hydro;
+pub mod linalg;
+pub mod metrics;
+pub mod multibody;
+pub mod sim;
+
+pub use actuator::Servo;
+pub use gait::{Cpg, CpgParams, Gait, TravellingWave};
+pub use hydro::BodyFluid;
+pub use metrics::{summarize, MetricInputs, Summary};
+pub use multibody::{BaseMode, Body, Coord, Dynamics, Joint, JointCommand, Model, ModelError};
+pub use sim::{Actuator, SimError, SimOptions, Simulator, SolverStats, Trajectory};

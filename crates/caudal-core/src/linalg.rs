@@ -1,0 +1,145 @@
+//! Small dense linear algebra for the engine: an in-place Cholesky factorisation and solve on
+//! row-major `n × n` slices, and planar vector helpers. Sized for ~10–40 unknowns; no allocation.
+
+/// 2-D vector.
+pub type V2 = [f64; 2];
+
+/// `a + b`.
+#[inline]
+pub fn add(a: V2, b: V2) -> V2 {
+    [a[0] + b[0], a[1] + b[1]]
+}
+/// `a - b`.
+#[inline]
+pub fn sub(a: V2, b: V2) -> V2 {
+    [a[0] - b[0], a[1] - b[1]]
+}
+/// `s a`.
+#[inline]
+pub fn scale(a: V2, s: f64) -> V2 {
+    [a[0] * s, a[1] * s]
+}
+/// Planar cross product `a × b` (z component).
+#[inline]
+pub fn cross(a: V2, b: V2) -> f64 {
+    a[0] * b[1] - a[1] * b[0]
+}
+/// `ẑ × a`.
+#[inline]
+pub fn perp(a: V2) -> V2 {
+    [-a[1], a[0]]
+}
+/// Rotate `a` by the angle whose cosine and sine are `c`, `s`.
+#[inline]
+pub fn rot(c: f64, s: f64, a: V2) -> V2 {
+    [c * a[0] - s * a[1], s * a[0] + c * a[1]]
+}
+/// Rotate `a` by minus the angle whose cosine and sine are `c`, `s` (world → body).
+#[inline]
+pub fn rot_t(c: f64, s: f64, a: V2) -> V2 {
+    [c * a[0] + s * a[1], -s * a[0] + c * a[1]]
+}
+
+/// Symmetric 2×2 tensor `[xx, xy, yy]`.
+pub type S2 = [f64; 3];
+
+/// `T a` for a symmetric tensor.
+#[inline]
+pub fn smul(t: S2, a: V2) -> V2 {
+    [t[0] * a[0] + t[1] * a[1], t[1] * a[0] + t[2] * a[1]]
+}
+
+/// World-frame tensor `R diag(dx, dy) Rᵀ` of a body-frame diagonal tensor.
+#[inline]
+pub fn rotate_diag(c: f64, s: f64, dx: f64, dy: f64) -> S2 {
+    [
+        dx * c * c + dy * s * s,
+        (dx - dy) * c * s,
+        dx * s * s + dy * c * c,
+    ]
+}
+
+/// Dot product of equally long slices.
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// In-place Cholesky factorisation `A = L Lᵀ` of a row-major `n × n` matrix (only the lower
+/// triangle is read). The lower triangle receives `L`. Returns `false` when `A` is not
+/// (numerically) positive definite.
+pub fn cholesky(a: &mut [f64], n: usize) -> bool {
+    let a = &mut a[..n * n];
+    for i in 0..n {
+        let (done, rest) = a.split_at_mut(i * n);
+        let row_i = &mut rest[..n];
+        for j in 0..i {
+            let row_j = &done[j * n..j * n + j + 1];
+            let s = row_i[j] - dot(&row_i[..j], &row_j[..j]);
+            row_i[j] = s / row_j[j];
+        }
+        let d = row_i[i] - dot(&row_i[..i], &row_i[..i]);
+        if d <= 0.0 || !d.is_finite() {
+            return false;
+        }
+        row_i[i] = d.sqrt();
+    }
+    true
+}
+
+/// Solve `L Lᵀ x = b` in place with a factor from [`cholesky`].
+pub fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
+    let l = &l[..n * n];
+    let b = &mut b[..n];
+    for i in 0..n {
+        let row = &l[i * n..i * n + i + 1];
+        let s = b[i] - dot(&row[..i], &b[..i]);
+        b[i] = s / row[i];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in (i + 1)..n {
+            s -= l[k * n + i] * b[k];
+        }
+        b[i] = s / l[i * n + i];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cholesky_solves_spd_system() {
+        // A = B Bᵀ + I is SPD for any B.
+        let n = 5;
+        let mut a = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                let mut s = if i == j { 1.0 } else { 0.0 };
+                for k in 0..n {
+                    s += ((i * 7 + k * 3) % 5) as f64 * ((j * 7 + k * 3) % 5) as f64 * 0.1;
+                }
+                a[i * n + j] = s;
+            }
+        }
+        let x_true: Vec<f64> = (0..n).map(|i| i as f64 - 1.5).collect();
+        let mut b: Vec<f64> = (0..n)
+            .map(|i| (0..n).map(|j| a[i * n + j] * x_true[j]).sum())
+            .collect();
+        let mut l = a.clone();
+        assert!(cholesky(&mut l, n));
+        cholesky_solve(&l, n, &mut b);
+        for i in 0..n {
+            assert!((b[i] - x_true[i]).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn rotation_round_trip() {
+        let (c, s) = (0.3f64.cos(), 0.3f64.sin());
+        let a = [1.2, -0.7];
+        let b = rot_t(c, s, rot(c, s, a));
+        assert!((a[0] - b[0]).abs() < 1e-15 && (a[1] - b[1]).abs() < 1e-15);
+    }
+}

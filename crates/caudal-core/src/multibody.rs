@@ -1,0 +1,822 @@
+//! The planar multibody engine: a tree of rigid bodies rooted at a floating (or clamped) head,
+//! joints that are prescribed by a gait, passive torsional springs with dampers (the fin
+//! segments, eqs. 3.19–3.20) or torque-driven servos. Fluid loads act on every body (drag and
+//! added mass in body axes, see [`crate::hydro`]); added mass enters the mass matrix.
+//!
+//! Generalised coordinates are the head pose `(x, y, ψ₀)` (when floating) and the angles of the
+//! non-prescribed joints. With body velocities `ṙ_b = J_b q̇ + (prescribed part)`, the equations
+//! of motion are `M(q) q̈ = g(q, q̇, t)` with `M = Σ J_bᵀ M_b J_b` (rigid plus added inertia) and
+//! `g` the projected loads minus bias inertia. This projected Newton–Euler form is equivalent
+//! to eqs. (3.9)–(3.21) solved together; `M` and `g` are assembled in O(bodies) with composite
+//! sums, so the inner loop does no allocation.
+
+use crate::actuator::Servo;
+use crate::hydro::BodyFluid;
+use crate::linalg::{add, cholesky, cholesky_solve, cross, perp, rot, rot_t, rotate_diag, smul, sub, S2, V2};
+
+/// How a body is attached to its parent.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Joint {
+    /// The head (root body); has no joint.
+    Base,
+    /// Angle follows gait channel `channel` exactly (ideal position control).
+    Prescribed {
+        /// Gait channel index.
+        channel: usize,
+    },
+    /// Passive torsional spring and damper: `τ = −k (θ − θ₀) − c θ̇` (eqs. 3.19, 3.20).
+    Spring {
+        /// Stiffness `k`, N·m/rad.
+        stiffness: f64,
+        /// Damping `c`, N·m·s/rad.
+        damping: f64,
+        /// Rest angle `θ₀`, rad.
+        rest: f64,
+    },
+    /// Servo tracking gait channel `channel` with limited torque and speed.
+    Servo {
+        /// Gait channel index.
+        channel: usize,
+        /// The servo.
+        servo: Servo,
+    },
+}
+
+impl Joint {
+    /// Whether the joint angle is a generalised coordinate (not prescribed).
+    pub fn is_free(&self) -> bool {
+        matches!(self, Joint::Spring { .. } | Joint::Servo { .. })
+    }
+    /// Gait channel that drives the joint, if any.
+    pub fn channel(&self) -> Option<usize> {
+        match self {
+            Joint::Prescribed { channel } | Joint::Servo { channel, .. } => Some(*channel),
+            _ => None,
+        }
+    }
+}
+
+/// One rigid body in its own frame: origin at its joint (the head: at its mass centre), `x`
+/// axis pointing forward, towards the head.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Body {
+    /// Name, for output columns.
+    pub name: String,
+    /// Mass, kg.
+    pub mass: f64,
+    /// Yaw inertia about the mass centre, kg·m².
+    pub inertia: f64,
+    /// Parent body index (bodies are ordered parents first); ignored for the head.
+    pub parent: usize,
+    /// Joint position in the parent frame, m.
+    pub joint_in_parent: V2,
+    /// Mass centre in the body frame, m.
+    pub cm: V2,
+    /// Distal end in the body frame (drawing, tip metrics), m.
+    pub tip: V2,
+    /// Joint to the parent.
+    pub joint: Joint,
+    /// Fluid loads on the body.
+    pub fluid: BodyFluid,
+}
+
+/// Whether the head moves or is held by the thrust rig (Fig. 3.6).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BaseMode {
+    /// Free swimming: the head pose is a coordinate.
+    Floating,
+    /// Head clamped at the origin, heading +x; the rig's reaction force is reported.
+    Clamped,
+}
+
+/// A planar multibody model with its environment.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Model {
+    /// Bodies, head first, parents before children.
+    pub bodies: Vec<Body>,
+    /// Floating or clamped head.
+    pub base: BaseMode,
+    /// Uniform water current (fluid velocity in the world frame), m/s.
+    pub current: V2,
+    /// External force on the head's mass centre in the world frame (tests, tow), N.
+    pub head_force: V2,
+}
+
+/// Errors from building the dynamics of a model.
+#[derive(Debug, thiserror::Error, PartialEq)]
+#[non_exhaustive]
+pub enum ModelError {
+    /// Model has no bodies or the first body is not the base.
+    #[error("the first body must be the head with a Base joint")]
+    NoBase,
+    /// A body's parent does not come before it.
+    #[error("body {body} ('{name}') has parent {parent}, which does not come before it")]
+    BadParent {
+        /// Body index.
+        body: usize,
+        /// Body name.
+        name: String,
+        /// Parent index.
+        parent: usize,
+    },
+    /// A second Base joint.
+    #[error("body {0} has a Base joint; only the head may")]
+    ExtraBase(usize),
+    /// A non-positive or non-finite mass or inertia.
+    #[error("body '{name}': {field} must be positive and finite, got {value}")]
+    BadInertia {
+        /// Body name.
+        name: String,
+        /// Field.
+        field: &'static str,
+        /// Value.
+        value: f64,
+    },
+    /// Gait has fewer channels than the model uses.
+    #[error("the model drives gait channel {channel} but the gait has {available} channels")]
+    MissingChannel {
+        /// Channel.
+        channel: usize,
+        /// Channels available.
+        available: usize,
+    },
+}
+
+/// A generalised coordinate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Coord {
+    /// Head x.
+    X,
+    /// Head y.
+    Y,
+    /// Head yaw ψ₀ (rotation about the head's mass centre).
+    Yaw,
+    /// Angle of the joint of this body.
+    Joint(usize),
+}
+
+/// A commanded joint motion: angle, rate, acceleration.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct JointCommand {
+    /// Angle, rad.
+    pub angle: f64,
+    /// Rate, rad/s.
+    pub rate: f64,
+    /// Acceleration, rad/s².
+    pub accel: f64,
+}
+
+/// Kinematic state of one body (world frame).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct BodyState {
+    /// Absolute angle ψ, rad.
+    pub angle: f64,
+    /// cos ψ.
+    pub c: f64,
+    /// sin ψ.
+    pub s: f64,
+    /// Angular velocity, rad/s.
+    pub omega: f64,
+    /// Angular acceleration (bias or full), rad/s².
+    pub alpha: f64,
+    /// Joint origin.
+    pub p: V2,
+    /// Joint origin velocity.
+    pub pd: V2,
+    /// Joint origin acceleration (bias or full).
+    pub pdd: V2,
+    /// Mass centre.
+    pub r: V2,
+    /// Mass centre velocity.
+    pub rd: V2,
+    /// Mass centre acceleration (bias or full).
+    pub rdd: V2,
+    /// Joint angle relative to the parent, rad.
+    pub theta: f64,
+    /// Joint rate, rad/s.
+    pub theta_d: f64,
+}
+
+/// Per-body loads and inertia, scratch of the assembly.
+#[derive(Clone, Copy, Debug, Default)]
+struct BodyLoad {
+    /// Translational inertia (rigid + added) in world axes.
+    mt: S2,
+    /// Yaw inertia (rigid + added).
+    iz: f64,
+    /// Fluid and external force, world.
+    f_ext: V2,
+    /// Fluid moment (Munk), N·m.
+    tau_ext: f64,
+    /// Drag damping tensor ∂F/∂v (negated), world.
+    dt: S2,
+}
+
+/// Composite sums over a subtree (see [`Dynamics::assemble_mass`]).
+#[derive(Clone, Copy, Debug, Default)]
+struct Composite {
+    a: S2,
+    b: V2,
+    q: S2,
+    qr: V2,
+    rqr: f64,
+    iz: f64,
+    f: V2,
+    m: f64,
+}
+
+/// The dynamics of a [`Model`], built once and evaluated many times without allocation.
+#[derive(Clone, Debug)]
+pub struct Dynamics {
+    model: Model,
+    coords: Vec<Coord>,
+    /// Coordinate of each body's joint, if free.
+    body_coord: Vec<Option<usize>>,
+    /// For each pair of rotational coordinates (c1, c2): c1's body is an ancestor of (or is) c2's.
+    nested: Vec<bool>,
+    /// Body of each coordinate (head for X/Y/Yaw).
+    coord_body: Vec<usize>,
+    /// Bodies' kinematic state.
+    pub(crate) state: Vec<BodyState>,
+    loads: Vec<BodyLoad>,
+    comp: Vec<Composite>,
+    /// Mass matrix (row-major nd×nd).
+    pub(crate) mass: Vec<f64>,
+    /// Generalised force vector.
+    pub(crate) force: Vec<f64>,
+    /// Cholesky factor scratch.
+    factor: Vec<f64>,
+    /// Generalised drag-damping matrix scratch.
+    damping: Vec<f64>,
+    /// Factor of the implicit stage matrix.
+    wfactor: Vec<f64>,
+    col_l: Vec<V2>,
+    col_h: Vec<f64>,
+    col_p: Vec<V2>,
+    /// Joint torques per body (torque the joint applies to the child), N·m.
+    pub(crate) joint_torque: Vec<f64>,
+    /// Reaction force of the clamp on the head (world), N.
+    pub(crate) clamp_force: V2,
+    /// Diagonal spring stiffness and damping of each coordinate (for the implicit solve).
+    pub(crate) k_diag: Vec<f64>,
+    pub(crate) c_diag: Vec<f64>,
+}
+
+impl Dynamics {
+    /// Build the dynamics of a model.
+    pub fn new(model: Model) -> Result<Self, ModelError> {
+        let nb = model.bodies.len();
+        if nb == 0 || model.bodies[0].joint != Joint::Base {
+            return Err(ModelError::NoBase);
+        }
+        for (i, b) in model.bodies.iter().enumerate() {
+            if i > 0 {
+                if b.parent >= i {
+                    return Err(ModelError::BadParent {
+                        body: i,
+                        name: b.name.clone(),
+                        parent: b.parent,
+                    });
+                }
+                if b.joint == Joint::Base {
+                    return Err(ModelError::ExtraBase(i));
+                }
+            }
+            for (field, value) in [("mass", b.mass), ("inertia", b.inertia)] {
+                if !(value > 0.0 && value.is_finite()) {
+                    return Err(ModelError::BadInertia {
+                        name: b.name.clone(),
+                        field,
+                        value,
+                    });
+                }
+            }
+        }
+        let mut coords = Vec::new();
+        let mut coord_body = Vec::new();
+        if model.base == BaseMode::Floating {
+            coords.extend([Coord::X, Coord::Y, Coord::Yaw]);
+            coord_body.extend([0, 0, 0]);
+        }
+        let mut body_coord = vec![None; nb];
+        for (i, b) in model.bodies.iter().enumerate().skip(1) {
+            if b.joint.is_free() {
+                body_coord[i] = Some(coords.len());
+                coords.push(Coord::Joint(i));
+                coord_body.push(i);
+            }
+        }
+        let nd = coords.len();
+        let is_ancestor = |a: usize, mut b: usize| -> bool {
+            loop {
+                if a == b {
+                    return true;
+                }
+                if b == 0 {
+                    return false;
+                }
+                b = model.bodies[b].parent;
+            }
+        };
+        let mut nested = vec![false; nd * nd];
+        for c1 in 0..nd {
+            for c2 in 0..nd {
+                nested[c1 * nd + c2] = is_ancestor(coord_body[c1], coord_body[c2]);
+            }
+        }
+        let mut k_diag = vec![0.0; nd];
+        let mut c_diag = vec![0.0; nd];
+        for (c, &b) in coord_body.iter().enumerate() {
+            if let Coord::Joint(_) = coords[c] {
+                match &model.bodies[b].joint {
+                    Joint::Spring {
+                        stiffness, damping, ..
+                    } => {
+                        k_diag[c] = *stiffness;
+                        c_diag[c] = *damping;
+                    }
+                    Joint::Servo { servo, .. } => {
+                        k_diag[c] = servo.kp;
+                        c_diag[c] = servo.kd;
+                    }
+                    _ => {}
+                }
+            }
+        }
+        Ok(Self {
+            coords,
+            body_coord,
+            nested,
+            coord_body,
+            state: vec![BodyState::default(); nb],
+            loads: vec![BodyLoad::default(); nb],
+            comp: vec![Composite::default(); nb],
+            mass: vec![0.0; nd * nd],
+            force: vec![0.0; nd],
+            factor: vec![0.0; nd * nd],
+            damping: vec![0.0; nd * nd],
+            wfactor: vec![0.0; nd * nd],
+            col_l: vec![[0.0; 2]; nd],
+            col_h: vec![0.0; nd],
+            col_p: vec![[0.0; 2]; nd],
+            joint_torque: vec![0.0; nb],
+            clamp_force: [0.0; 2],
+            k_diag,
+            c_diag,
+            model,
+        })
+    }
+
+    /// The model.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+    /// Mutable access to the environment fields that do not change the structure.
+    pub fn set_current(&mut self, current: V2) {
+        self.model.current = current;
+    }
+    /// Set the external force on the head.
+    pub fn set_head_force(&mut self, f: V2) {
+        self.model.head_force = f;
+    }
+    /// Generalised coordinates.
+    pub fn coords(&self) -> &[Coord] {
+        &self.coords
+    }
+    /// Number of generalised coordinates.
+    pub fn ndof(&self) -> usize {
+        self.coords.len()
+    }
+    /// Coordinate index of a body's free joint.
+    pub fn body_coord(&self, body: usize) -> Option<usize> {
+        self.body_coord[body]
+    }
+    /// Kinematic state of the bodies after the last evaluation.
+    pub fn body_states(&self) -> &[BodyState] {
+        &self.state
+    }
+    /// Torque each joint applied to its child body at the last evaluation, N·m.
+    pub fn joint_torques(&self) -> &[f64] {
+        &self.joint_torque
+    }
+    /// The clamp's reaction force on the head at the last evaluation (clamped mode), N.
+    pub fn clamp_force(&self) -> V2 {
+        self.clamp_force
+    }
+    /// Highest gait channel used plus one.
+    pub fn channels_used(&self) -> usize {
+        self.model
+            .bodies
+            .iter()
+            .filter_map(|b| b.joint.channel())
+            .map(|c| c + 1)
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// Forward kinematics: positions, velocities and accelerations of every body. With
+    /// `qdd = None` the accelerations are the bias part (free coordinates' accelerations zero).
+    pub fn kinematics(&mut self, q: &[f64], v: &[f64], qdd: Option<&[f64]>, cmd: &[JointCommand]) {
+        let floating = self.model.base == BaseMode::Floating;
+        let (x, y, psi, xd, yd, w) = if floating {
+            (q[0], q[1], q[2], v[0], v[1], v[2])
+        } else {
+            (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        };
+        let (xdd, ydd, wd) = match (floating, qdd) {
+            (true, Some(a)) => (a[0], a[1], a[2]),
+            _ => (0.0, 0.0, 0.0),
+        };
+        let (s0, c0) = psi.sin_cos();
+        self.state[0] = BodyState {
+            angle: psi,
+            c: c0,
+            s: s0,
+            omega: w,
+            alpha: wd,
+            p: [x, y],
+            pd: [xd, yd],
+            pdd: [xdd, ydd],
+            r: [x, y],
+            rd: [xd, yd],
+            rdd: [xdd, ydd],
+            theta: 0.0,
+            theta_d: 0.0,
+        };
+        for i in 1..self.model.bodies.len() {
+            let b = &self.model.bodies[i];
+            let par = self.state[b.parent];
+            let (th, thd, thdd) = match (&b.joint, self.body_coord[i]) {
+                (_, Some(c)) => (q[c], v[c], qdd.map_or(0.0, |a| a[c])),
+                (Joint::Prescribed { channel }, None) => {
+                    let j = cmd[*channel];
+                    (j.angle, j.rate, j.accel)
+                }
+                _ => (0.0, 0.0, 0.0),
+            };
+            // Joint origin on the parent (eq. 3.2).
+            let d = rot(par.c, par.s, b.joint_in_parent);
+            let p = add(par.p, d);
+            let pd = add(par.pd, perp(d).map(|e| e * par.omega));
+            let pdd = [
+                par.pdd[0] - par.alpha * d[1] - par.omega * par.omega * d[0],
+                par.pdd[1] + par.alpha * d[0] - par.omega * par.omega * d[1],
+            ];
+            let angle = par.angle + th;
+            let (s, c) = angle.sin_cos();
+            let omega = par.omega + thd;
+            let alpha = par.alpha + thdd;
+            // Mass centre (eqs. 3.4, 3.5).
+            let e = rot(c, s, b.cm);
+            let r = add(p, e);
+            let rd = add(pd, perp(e).map(|x| x * omega));
+            let rdd = [
+                pdd[0] - alpha * e[1] - omega * omega * e[0],
+                pdd[1] + alpha * e[0] - omega * omega * e[1],
+            ];
+            self.state[i] = BodyState {
+                angle,
+                c,
+                s,
+                omega,
+                alpha,
+                p,
+                pd,
+                pdd,
+                r,
+                rd,
+                rdd,
+                theta: th,
+                theta_d: thd,
+            };
+        }
+    }
+
+    /// Fluid and external loads and inertia tensors of every body at the current kinematics.
+    fn body_loads(&mut self) {
+        let current = self.model.current;
+        for (i, b) in self.model.bodies.iter().enumerate() {
+            let st = &self.state[i];
+            let fl = &b.fluid;
+            let u = rot_t(st.c, st.s, sub(st.rd, current));
+            let (fb, tau, damp) = fl.loads(u, st.omega);
+            let mut f = rot(st.c, st.s, fb);
+            if i == 0 {
+                f = add(f, self.model.head_force);
+            }
+            self.loads[i] = BodyLoad {
+                mt: {
+                    let a = rotate_diag(st.c, st.s, fl.added_x, fl.added_y);
+                    [a[0] + b.mass, a[1], a[2] + b.mass]
+                },
+                iz: b.inertia + fl.added_yaw,
+                f_ext: f,
+                tau_ext: tau,
+                dt: rotate_diag(st.c, st.s, damp[0], damp[1]),
+            };
+        }
+    }
+
+    /// Composite sums of a per-body tensor over each subtree, accumulated leaf to root.
+    fn composite(&mut self, tensor: impl Fn(&BodyLoad) -> (S2, f64)) {
+        for i in 0..self.model.bodies.len() {
+            let (t, iz) = tensor(&self.loads[i]);
+            let r = self.state[i].r;
+            // Q = Jᵀ T J for J = ẑ×: cross(w, T (ẑ×w)) = wᵀ Q w.
+            let q = [t[2], -t[1], t[0]];
+            let qr = smul(q, r);
+            self.comp[i] = Composite {
+                a: t,
+                b: smul(t, perp(r)),
+                q,
+                qr,
+                rqr: r[0] * qr[0] + r[1] * qr[1],
+                iz,
+                f: [0.0; 2],
+                m: 0.0,
+            };
+        }
+        for i in (1..self.model.bodies.len()).rev() {
+            let p = self.model.bodies[i].parent;
+            let c = self.comp[i];
+            let pc = &mut self.comp[p];
+            for k in 0..3 {
+                pc.a[k] += c.a[k];
+                pc.q[k] += c.q[k];
+            }
+            for k in 0..2 {
+                pc.b[k] += c.b[k];
+                pc.qr[k] += c.qr[k];
+            }
+            pc.rqr += c.rqr;
+            pc.iz += c.iz;
+        }
+    }
+
+    /// Fill `out` (nd×nd) with `Σ J_bᵀ T_b J_b` from the composite sums.
+    fn fill_from_composite(&mut self, out: &mut [f64]) {
+        let nd = self.coords.len();
+        // Per column: pivot, L = Σ T perp(r − P) = B − A perp(P), H = Σ (r−P)ᵀQ(r−P) + Iz.
+        for c in 0..nd {
+            let cp = &self.comp[self.coord_body[c]];
+            let p = self.state[self.coord_body[c]].p;
+            let l = sub(cp.b, smul(cp.a, perp(p)));
+            let qp = smul(cp.q, p);
+            let h = cp.rqr - 2.0 * (p[0] * cp.qr[0] + p[1] * cp.qr[1])
+                + p[0] * qp[0]
+                + p[1] * qp[1]
+                + cp.iz;
+            self.col_l[c] = l;
+            self.col_h[c] = h;
+            self.col_p[c] = p;
+        }
+        let t = self.comp[0].a;
+        let start = if self.model.base == BaseMode::Floating {
+            out[0] = t[0];
+            out[1] = t[1];
+            out[nd] = t[1];
+            out[nd + 1] = t[2];
+            for c in 2..nd {
+                let l = self.col_l[c];
+                out[c] = l[0];
+                out[c * nd] = l[0];
+                out[nd + c] = l[1];
+                out[c * nd + 1] = l[1];
+            }
+            2
+        } else {
+            0
+        };
+        for c2 in start..nd {
+            let (l, h, p2) = (self.col_l[c2], self.col_h[c2], self.col_p[c2]);
+            for c1 in start..=c2 {
+                let v = if self.nested[c1 * nd + c2] {
+                    h + cross(sub(p2, self.col_p[c1]), l)
+                } else {
+                    0.0
+                };
+                out[c1 * nd + c2] = v;
+                out[c2 * nd + c1] = v;
+            }
+        }
+    }
+
+    /// Loads on each subtree (force and moment about the origin), leaf to root.
+    fn accumulate_loads(&mut self, eff: impl Fn(&BodyLoad, &BodyState) -> (V2, f64)) {
+        for i in 0..self.model.bodies.len() {
+            let (f, tau) = eff(&self.loads[i], &self.state[i]);
+            let c = &mut self.comp[i];
+            c.f = f;
+            c.m = cross(self.state[i].r, f) + tau;
+        }
+        for i in (1..self.model.bodies.len()).rev() {
+            let p = self.model.bodies[i].parent;
+            let (f, m) = (self.comp[i].f, self.comp[i].m);
+            self.comp[p].f = add(self.comp[p].f, f);
+            self.comp[p].m += m;
+        }
+    }
+
+    /// Moment of subtree loads about body `b`'s pivot.
+    fn subtree_moment(&self, b: usize) -> f64 {
+        let c = &self.comp[b];
+        c.m - cross(self.state[b].p, c.f)
+    }
+
+    /// Assemble `M(q)` and `g(q, q̇, t)` at a state; leaves body loads for later passes.
+    /// With `damping = true` also assembles the generalised drag-damping matrix.
+    pub fn assemble(&mut self, q: &[f64], v: &[f64], cmd: &[JointCommand], damping: bool) {
+        self.kinematics(q, v, None, cmd);
+        self.body_loads();
+        let nd = self.coords.len();
+        let mut mass = std::mem::take(&mut self.mass);
+        self.composite(|l| (l.mt, l.iz));
+        self.fill_from_composite(&mut mass);
+        self.mass = mass;
+        if damping {
+            let mut d = std::mem::take(&mut self.damping);
+            self.composite(|l| (l.dt, 0.0));
+            self.fill_from_composite(&mut d);
+            self.damping = d;
+        }
+        // g = Σ Jᵀ (F_ext − M_b a_bias) + joint torques.
+        self.accumulate_loads(|l, s| {
+            let ma = smul(l.mt, s.rdd);
+            (sub(l.f_ext, ma), l.tau_ext - l.iz * s.alpha)
+        });
+        for c in 0..nd {
+            let b = self.coord_body[c];
+            self.force[c] = match self.coords[c] {
+                Coord::X => self.comp[0].f[0],
+                Coord::Y => self.comp[0].f[1],
+                Coord::Yaw | Coord::Joint(_) => self.subtree_moment(b),
+            };
+            if let Coord::Joint(_) = self.coords[c] {
+                self.force[c] += self.free_joint_torque(b, q[c], v[c], cmd);
+            }
+        }
+    }
+
+    /// Torque a free joint applies to its child.
+    fn free_joint_torque(&self, b: usize, th: f64, thd: f64, cmd: &[JointCommand]) -> f64 {
+        match &self.model.bodies[b].joint {
+            Joint::Spring {
+                stiffness,
+                damping,
+                rest,
+            } => -stiffness * (th - rest) - damping * thd,
+            Joint::Servo { channel, servo } => {
+                let c = cmd[*channel];
+                servo.torque(c.angle, c.rate, th, thd)
+            }
+            _ => 0.0,
+        }
+    }
+
+    /// Solve `M q̈ = g` after [`Dynamics::assemble`]. Returns `false` if `M` is singular.
+    pub fn accelerations(&mut self, qdd: &mut [f64]) -> bool {
+        let nd = self.coords.len();
+        self.factor.copy_from_slice(&self.mass);
+        if !cholesky(&mut self.factor, nd) {
+            return false;
+        }
+        qdd.copy_from_slice(&self.force);
+        cholesky_solve(&self.factor, nd, qdd);
+        true
+    }
+
+    /// Full accelerations of every body for known `q̈`, reusing the positions, angles and
+    /// velocities of the last [`Dynamics::kinematics`] call.
+    fn full_accelerations(&mut self, qdd: &[f64], cmd: &[JointCommand]) {
+        let floating = self.model.base == BaseMode::Floating;
+        if floating {
+            let h = &mut self.state[0];
+            h.pdd = [qdd[0], qdd[1]];
+            h.rdd = h.pdd;
+            h.alpha = qdd[2];
+        }
+        for i in 1..self.model.bodies.len() {
+            let b = &self.model.bodies[i];
+            let par = self.state[b.parent];
+            let thdd = match (&b.joint, self.body_coord[i]) {
+                (_, Some(c)) => qdd[c],
+                (Joint::Prescribed { channel }, None) => cmd[*channel].accel,
+                _ => 0.0,
+            };
+            let st = &mut self.state[i];
+            let d = sub(st.p, par.p);
+            st.pdd = [
+                par.pdd[0] - par.alpha * d[1] - par.omega * par.omega * d[0],
+                par.pdd[1] + par.alpha * d[0] - par.omega * par.omega * d[1],
+            ];
+            st.alpha = par.alpha + thdd;
+            let e = sub(st.r, st.p);
+            let w2 = st.omega * st.omega;
+            st.rdd = [
+                st.pdd[0] - st.alpha * e[1] - w2 * e[0],
+                st.pdd[1] + st.alpha * e[0] - w2 * e[1],
+            ];
+        }
+    }
+
+    /// With the accelerations known, compute the torque at every joint (the actuator torque of
+    /// prescribed joints, Newton–Euler eq. 3.13 from tip to root) and the clamp reaction.
+    /// Must follow [`Dynamics::assemble`] at the same state.
+    pub fn joint_loads(&mut self, q: &[f64], v: &[f64], qdd: &[f64], cmd: &[JointCommand]) {
+        self.full_accelerations(qdd, cmd);
+        self.accumulate_loads(|l, s| {
+            let ma = smul(l.mt, s.rdd);
+            (sub(ma, l.f_ext), l.iz * s.alpha - l.tau_ext)
+        });
+        for b in 1..self.model.bodies.len() {
+            self.joint_torque[b] = match self.body_coord[b] {
+                Some(c) => self.free_joint_torque(b, q[c], v[c], cmd),
+                None => self.subtree_moment(b),
+            };
+        }
+        self.clamp_force = self.comp[0].f;
+    }
+
+    /// Assemble the matrix `M + a C + b K` of the implicit stage solve into the factor scratch
+    /// and factorise it; `C` is spring/servo damping plus drag damping, `K` the stiffness.
+    pub(crate) fn factor_implicit(&mut self, a: f64, b: f64) -> bool {
+        let nd = self.coords.len();
+        for i in 0..nd * nd {
+            self.wfactor[i] = self.mass[i] + a * self.damping[i];
+        }
+        for i in 0..nd {
+            self.wfactor[i * nd + i] += a * self.c_diag[i] + b * self.k_diag[i];
+        }
+        cholesky(&mut self.wfactor, nd)
+    }
+
+    /// Solve with the factor from [`Dynamics::factor_implicit`].
+    pub(crate) fn solve_factored(&self, x: &mut [f64]) {
+        cholesky_solve(&self.wfactor, self.coords.len(), x);
+    }
+
+    /// Mass matrix of the last assembly (row-major).
+    pub fn mass_matrix(&self) -> &[f64] {
+        &self.mass
+    }
+
+    /// Total kinetic energy (rigid and added mass) at the current kinematics, J.
+    pub fn kinetic_energy(&self) -> f64 {
+        let cur = self.model.current;
+        self.model
+            .bodies
+            .iter()
+            .zip(&self.state)
+            .map(|(b, s)| {
+                let v = s.rd;
+                let u = rot_t(s.c, s.s, sub(v, cur));
+                0.5 * b.mass * (v[0] * v[0] + v[1] * v[1])
+                    + 0.5 * (b.inertia + b.fluid.added_yaw) * s.omega * s.omega
+                    + 0.5 * (b.fluid.added_x * u[0] * u[0] + b.fluid.added_y * u[1] * u[1])
+            })
+            .sum()
+    }
+
+    /// Elastic energy stored in the springs, J.
+    pub fn spring_energy(&self) -> f64 {
+        self.model
+            .bodies
+            .iter()
+            .zip(&self.state)
+            .map(|(b, s)| match b.joint {
+                Joint::Spring {
+                    stiffness, rest, ..
+                } => 0.5 * stiffness * (s.theta - rest).powi(2),
+                _ => 0.0,
+            })
+            .sum()
+    }
+
+    /// Linear momentum (rigid plus fluid impulse) of the whole system, world frame.
+    pub fn linear_momentum(&self) -> V2 {
+        let mut p = [0.0; 2];
+        for (b, s) in self.model.bodies.iter().zip(&self.state) {
+            let t = rotate_diag(s.c, s.s, b.fluid.added_x, b.fluid.added_y);
+            let mt = [t[0] + b.mass, t[1], t[2] + b.mass];
+            p = add(p, smul(mt, s.rd));
+        }
+        p
+    }
+
+    /// Angular momentum about the world origin.
+    pub fn angular_momentum(&self) -> f64 {
+        let mut h = 0.0;
+        for (b, s) in self.model.bodies.iter().zip(&self.state) {
+            let t = rotate_diag(s.c, s.s, b.fluid.added_x, b.fluid.added_y);
+            let mt = [t[0] + b.mass, t[1], t[2] + b.mass];
+            h += cross(s.r, smul(mt, s.rd)) + (b.inertia + b.fluid.added_yaw) * s.omega;
+        }
+        h
+    }
+
+    /// World position of a point given in a body's frame.
+    pub fn point(&self, body: usize, local: V2) -> V2 {
+        let s = &self.state[body];
+        add(s.p, rot(s.c, s.s, local))
+    }
+}

@@ -1,0 +1,34 @@
+//! File input and output for caudal: tables of simulation results as CSV and Parquet, JSON
+//! documents, and plots as hand-written SVG.
+//!
+//! - [`Table`]: named, equally long `f64` columns (names carry units, e.g. `"t_s"`), written with
+//!   [`write_csv`] / [`write_parquet`] and read back bit-identically with [`read_csv`] /
+//!   [`read_parquet`].
+//! - [`write_json_atomic`], [`write_bytes_atomic`]: other outputs.
+//! - [`plot_panels`], [`plot_snapshots`], [`plot_heatmap`]: SVG figures (time series, body-shape
+//!   filmstrips, parameter sweeps).
+//!
+//! Every writer is atomic: it writes `<path>.tmp`, syncs it and renames it over `<path>`, so a
+//! reader never sees a half-written file. Parent directories are not created. Every error is an
+//! [`IoError`] that names the file concerned.
+//!
+//! ```no_run
+//! use caudal_io::{write_csv, Table};
+//! let table = Table::new().with("t_s", vec![0.0, 0.1]).with("head_x_m", vec![0.0, 0.02]);
+//! write_csv(std::path::Path::new("out.csv"), &table)?;
+//! # Ok::<(), caudal_io::IoError>(())
+//! ```
+
+mod atomic;
+mod csv;
+mod error;
+mod parquet_io;
+mod svg;
+mod table;
+
+pub use atomic::{tmp_path, write_bytes_atomic, write_json_atomic};
+pub use csv::{read_csv, write_csv};
+pub use error::IoError;
+pub use parquet_io::{read_parquet, write_parquet, ROW_GROUP_ROWS};
+pub use svg::{colormap, plot_heatmap, plot_panels, plot_snapshots, Panel, Series, Snapshot};
+pub use table::{Column, Table};

@@ -1,0 +1,19 @@
+//! # caudal-robots
+//!
+//! Robot files (TOML, serde, unknown keys rejected, SI units, degrees only in keys ending
+//! `_deg`) and their assembly into engine models of `caudal-core`.
+//!
+//! - [`spec`]: the file format and its validation (errors name the field and its range);
+//! - [`chain`]: a head, a chain of servo links and a segmented flexible fin (the robotic
+//!   tadpole of chapter 3 and any robot of that layout) built into a [`caudal_core::Dynamics`];
+//! - [`gait`]: gait settings and the CLI overrides.
+
+pub mod chain;
+pub mod error;
+pub mod gait;
+pub mod spec;
+
+pub use chain::{build, BuildOptions, RobotModel};
+pub use error::RobotError;
+pub use gait::{GaitKind, GaitSpec};
+pub use spec::{load, parse, RobotFile};
