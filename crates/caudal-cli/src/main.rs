@@ -1,2 +1,71 @@
-//! placeholder
-fn main() {}
+//! The `caudal` command. Each subcommand is a thin call into the library crates: parsing
+//! arguments, printing tables or JSON, writing files. No physics lives here.
+
+mod simulate;
+mod validate;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Design, simulate and validate fish-like swimming robots.
+#[derive(Parser)]
+#[command(name = "caudal", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Simulate a robot file with a gait and report speed, power, CoT, turning and thrust.
+    Simulate(simulate::Args),
+    /// Compare caudal with the thesis's results for one of its robots.
+    Validate(validate::Args),
+}
+
+/// An error the user can fix (bad file, bad option): exit code 2.
+#[derive(Debug)]
+pub struct UserError(pub String);
+
+impl std::fmt::Display for UserError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+impl std::error::Error for UserError {}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    let result = match cli.command {
+        Command::Simulate(a) => simulate::run(a),
+        Command::Validate(a) => validate::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            if e.downcast_ref::<UserError>().is_some() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::from(1)
+            }
+        }
+    }
+}
+
+/// Map a study error to a user error where the user can fix it.
+pub fn classify(e: caudal_study::StudyError) -> anyhow::Error {
+    use caudal_study::StudyError;
+    match e {
+        StudyError::Robot(r) => UserError(r.to_string()).into(),
+        StudyError::TooShort { .. } => UserError(e.to_string()).into(),
+        other => anyhow::Error::new(other),
+    }
+}

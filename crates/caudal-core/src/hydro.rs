@@ -34,12 +34,12 @@ impl BodyFluid {
 
     /// Loads at relative velocity `u` (body axes) and yaw rate `omega`: the body-axes force
     /// (drag plus the velocity-dependent part of the added-mass force), the Munk moment, and
-    /// the drag damping `−∂F/∂u` (diagonal) used by the implicit solver.
+    /// the damping `−∂F/∂u` (symmetric `[xx, xy, yy]`, body axes) used by the implicit solver.
     ///
     /// With fluid impulse `p = D u` the added-mass force is `−(D u̇ + ω×(D u) − D(ω×u))`; the
     /// first term lives in the mass matrix. The Munk moment is `(a_x − a_y) u_x u_y` (eq. 3.9).
     #[inline]
-    pub fn loads(&self, u: V2, omega: f64) -> (V2, f64, V2) {
+    pub fn loads(&self, u: V2, omega: f64) -> (V2, f64, [f64; 3]) {
         let drag = [
             -self.drag_x * u[0] * u[0].abs(),
             -self.drag_y * u[1] * u[1].abs(),
@@ -47,7 +47,11 @@ impl BodyFluid {
         let k = omega * (self.added_y - self.added_x);
         let f = [drag[0] + k * u[1], drag[1] + k * u[0]];
         let munk = (self.added_x - self.added_y) * u[0] * u[1];
-        let damp = [2.0 * self.drag_x * u[0].abs(), 2.0 * self.drag_y * u[1].abs()];
+        let damp = [
+            2.0 * self.drag_x * u[0].abs(),
+            -k,
+            2.0 * self.drag_y * u[1].abs(),
+        ];
         (f, munk, damp)
     }
 
@@ -83,13 +87,13 @@ pub fn lamb_k_oblate(a: f64, c: f64) -> f64 {
     }
     if c < a {
         let e = (1.0 - (c * c) / (a * a)).sqrt();
-        let alpha0 =
-            (1.0 - e * e).sqrt() / (e * e * e) * (e.asin() - e * (1.0 - e * e).sqrt());
+        let alpha0 = (1.0 - e * e).sqrt() / (e * e * e) * (e.asin() - e * (1.0 - e * e).sqrt());
         alpha0 / (2.0 - alpha0)
     } else {
         // Prolate along the polar axis; translation across it.
         let e = (1.0 - (a * a) / (c * c)).sqrt();
-        let beta0 = 1.0 / (e * e) - (1.0 - e * e) / (2.0 * e * e * e) * ((1.0 + e) / (1.0 - e)).ln();
+        let beta0 =
+            1.0 / (e * e) - (1.0 - e * e) / (2.0 * e * e * e) * ((1.0 + e) / (1.0 - e)).ln();
         beta0 / (2.0 - beta0)
     }
 }

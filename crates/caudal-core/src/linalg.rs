@@ -65,8 +65,20 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
+/// World-frame tensor `R T Rᵀ` of a body-frame symmetric tensor `T = [xx, xy, yy]`.
+#[inline]
+pub fn rotate_sym(c: f64, s: f64, t: S2) -> S2 {
+    let (cc, ss, cs) = (c * c, s * s, c * s);
+    [
+        t[0] * cc - 2.0 * t[1] * cs + t[2] * ss,
+        (t[0] - t[2]) * cs + t[1] * (cc - ss),
+        t[0] * ss + 2.0 * t[1] * cs + t[2] * cc,
+    ]
+}
+
 /// In-place Cholesky factorisation `A = L Lᵀ` of a row-major `n × n` matrix (only the lower
-/// triangle is read). The lower triangle receives `L`. Returns `false` when `A` is not
+/// triangle is read). The strict lower triangle receives `L`; the diagonal receives `1/Lᵢᵢ`,
+/// so that [`cholesky_solve`] needs no divisions. Returns `false` when `A` is not
 /// (numerically) positive definite.
 pub fn cholesky(a: &mut [f64], n: usize) -> bool {
     let a = &mut a[..n * n];
@@ -76,13 +88,13 @@ pub fn cholesky(a: &mut [f64], n: usize) -> bool {
         for j in 0..i {
             let row_j = &done[j * n..j * n + j + 1];
             let s = row_i[j] - dot(&row_i[..j], &row_j[..j]);
-            row_i[j] = s / row_j[j];
+            row_i[j] = s * row_j[j];
         }
         let d = row_i[i] - dot(&row_i[..i], &row_i[..i]);
         if d <= 0.0 || !d.is_finite() {
             return false;
         }
-        row_i[i] = d.sqrt();
+        row_i[i] = 1.0 / d.sqrt();
     }
     true
 }
@@ -93,15 +105,68 @@ pub fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
     let b = &mut b[..n];
     for i in 0..n {
         let row = &l[i * n..i * n + i + 1];
-        let s = b[i] - dot(&row[..i], &b[..i]);
-        b[i] = s / row[i];
+        b[i] = (b[i] - dot(&row[..i], &b[..i])) * row[i];
+    }
+    // Back substitution with Lᵀ, walking the rows of L (contiguous).
+    for i in (0..n).rev() {
+        let row = &l[i * n..i * n + i + 1];
+        let bi = b[i] * row[i];
+        b[i] = bi;
+        for (bk, lk) in b[..i].iter_mut().zip(&row[..i]) {
+            *bk -= lk * bi;
+        }
+    }
+}
+
+/// In-place LU factorisation with partial pivoting of a row-major `n × n` matrix; `false`
+/// when singular.
+pub fn lu_factor(a: &mut [f64], piv: &mut [usize], n: usize) -> bool {
+    for k in 0..n {
+        let mut p = k;
+        for i in k + 1..n {
+            if a[i * n + k].abs() > a[p * n + k].abs() {
+                p = i;
+            }
+        }
+        piv[k] = p;
+        if p != k {
+            for j in 0..n {
+                a.swap(k * n + j, p * n + j);
+            }
+        }
+        let d = a[k * n + k];
+        if d == 0.0 || !d.is_finite() {
+            return false;
+        }
+        for i in k + 1..n {
+            let f = a[i * n + k] / d;
+            a[i * n + k] = f;
+            for j in k + 1..n {
+                a[i * n + j] -= f * a[k * n + j];
+            }
+        }
+    }
+    true
+}
+
+/// Solve with [`lu_factor`]'s output.
+pub fn lu_solve(a: &[f64], piv: &[usize], n: usize, b: &mut [f64]) {
+    for k in 0..n {
+        b.swap(k, piv[k]);
+    }
+    for i in 0..n {
+        let mut s = b[i];
+        for j in 0..i {
+            s -= a[i * n + j] * b[j];
+        }
+        b[i] = s;
     }
     for i in (0..n).rev() {
         let mut s = b[i];
-        for k in (i + 1)..n {
-            s -= l[k * n + i] * b[k];
+        for j in i + 1..n {
+            s -= a[i * n + j] * b[j];
         }
-        b[i] = s / l[i * n + i];
+        b[i] = s / a[i * n + i];
     }
 }
 

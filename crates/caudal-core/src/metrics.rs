@@ -83,7 +83,9 @@ pub fn summarize(tr: &Trajectory, inp: &MetricInputs) -> Option<Summary> {
     let speed = speeds.iter().sum::<f64>() / win as f64;
     let (lo, hi) = speeds
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &s| (l.min(s), h.max(s)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &s| {
+            (l.min(s), h.max(s))
+        });
     let steady = hi - lo <= (0.02 * speed).max(1e-3);
     let qd = |i: usize| (tr.quad[k1][i] - tr.quad[k0][i]) / dur;
     let mean_power = qd(0);
@@ -97,7 +99,9 @@ pub fn summarize(tr: &Trajectory, inp: &MetricInputs) -> Option<Summary> {
     };
     let (tl, th) = tr.tip_lateral[k0..=k1]
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &s| (l.min(s), h.max(s)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &s| {
+            (l.min(s), h.max(s))
+        });
     let f = 1.0 / tr.period;
     let cot_of = |p: f64, g: f64| {
         if speed > 1e-9 && !inp.clamped {
@@ -110,7 +114,7 @@ pub fn summarize(tr: &Trajectory, inp: &MetricInputs) -> Option<Summary> {
         speed,
         mean_power,
         electrical_power,
-        cot: cot_of(mean_power, inp.gravity), // eq. (3.24)
+        cot: cot_of(mean_power, inp.gravity),  // eq. (3.24)
         cot_specific: cot_of(mean_power, 1.0), // eq. (4.35)
         cot_electrical: cot_of(electrical_power, inp.gravity),
         cot_electrical_specific: cot_of(electrical_power, 1.0),

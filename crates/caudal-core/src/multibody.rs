@@ -12,7 +12,10 @@
 
 use crate::actuator::Servo;
 use crate::hydro::BodyFluid;
-use crate::linalg::{add, cholesky, cholesky_solve, cross, perp, rot, rot_t, rotate_diag, smul, sub, S2, V2};
+use crate::linalg::{
+    add, cholesky, cholesky_solve, cross, lu_factor, lu_solve, perp, rot, rot_t, rotate_diag,
+    rotate_sym, smul, sub, S2, V2,
+};
 
 /// How a body is attached to its parent.
 #[derive(Clone, Debug, PartialEq)]
@@ -208,8 +211,10 @@ struct BodyLoad {
     f_ext: V2,
     /// Fluid moment (Munk), N·m.
     tau_ext: f64,
-    /// Drag damping tensor ∂F/∂v (negated), world.
+    /// Damping tensor −∂F/∂v (drag and gyroscopic added-mass terms), world.
     dt: S2,
+    /// Gyroscopic coupling `w = (a_y − a_x) R [u_y, u_x]`: ∂F/∂ω = w, ∂τ/∂v = −wᵀ.
+    gyro: V2,
 }
 
 /// Composite sums over a subtree (see [`Dynamics::assemble_mass`]).
@@ -248,8 +253,9 @@ pub struct Dynamics {
     factor: Vec<f64>,
     /// Generalised drag-damping matrix scratch.
     damping: Vec<f64>,
-    /// Factor of the implicit stage matrix.
+    /// LU factor of the implicit stage matrix and its pivots.
     wfactor: Vec<f64>,
+    wpiv: Vec<usize>,
     col_l: Vec<V2>,
     col_h: Vec<f64>,
     col_p: Vec<V2>,
@@ -356,6 +362,7 @@ impl Dynamics {
             factor: vec![0.0; nd * nd],
             damping: vec![0.0; nd * nd],
             wfactor: vec![0.0; nd * nd],
+            wpiv: vec![0; nd],
             col_l: vec![[0.0; 2]; nd],
             col_h: vec![0.0; nd],
             col_p: vec![[0.0; 2]; nd],
@@ -500,6 +507,8 @@ impl Dynamics {
             let fl = &b.fluid;
             let u = rot_t(st.c, st.s, sub(st.rd, current));
             let (fb, tau, damp) = fl.loads(u, st.omega);
+            let gw = fl.added_y - fl.added_x;
+            let gyro = rot(st.c, st.s, [gw * u[1], gw * u[0]]);
             let mut f = rot(st.c, st.s, fb);
             if i == 0 {
                 f = add(f, self.model.head_force);
@@ -512,16 +521,21 @@ impl Dynamics {
                 iz: b.inertia + fl.added_yaw,
                 f_ext: f,
                 tau_ext: tau,
-                dt: rotate_diag(st.c, st.s, damp[0], damp[1]),
+                dt: rotate_sym(st.c, st.s, damp),
+                gyro,
             };
         }
     }
 
     /// Composite sums of a per-body tensor over each subtree, accumulated leaf to root.
-    fn composite(&mut self, tensor: impl Fn(&BodyLoad) -> (S2, f64)) {
+    /// `tensor` gives each body's translational tensor, yaw term and gyroscopic vector; the
+    /// gyroscopic sums go to the `f` (Σ w) and `m` (Σ w·perp(r)) slots.
+    fn composite(&mut self, tensor: impl Fn(&BodyLoad) -> (S2, f64, V2)) {
         for i in 0..self.model.bodies.len() {
-            let (t, iz) = tensor(&self.loads[i]);
-            let r = self.state[i].r;
+            let (t, iz, w) = tensor(&self.loads[i]);
+            // Positions relative to the head keep the composite sums free of cancellation
+            // however far the robot swims.
+            let r = sub(self.state[i].r, self.state[0].r);
             // Q = Jᵀ T J for J = ẑ×: cross(w, T (ẑ×w)) = wᵀ Q w.
             let q = [t[2], -t[1], t[0]];
             let qr = smul(q, r);
@@ -532,14 +546,16 @@ impl Dynamics {
                 qr,
                 rqr: r[0] * qr[0] + r[1] * qr[1],
                 iz,
-                f: [0.0; 2],
-                m: 0.0,
+                f: w,
+                m: w[0] * -r[1] + w[1] * r[0],
             };
         }
         for i in (1..self.model.bodies.len()).rev() {
             let p = self.model.bodies[i].parent;
             let c = self.comp[i];
             let pc = &mut self.comp[p];
+            pc.f = add(pc.f, c.f);
+            pc.m += c.m;
             for k in 0..3 {
                 pc.a[k] += c.a[k];
                 pc.q[k] += c.q[k];
@@ -559,7 +575,7 @@ impl Dynamics {
         // Per column: pivot, L = Σ T perp(r − P) = B − A perp(P), H = Σ (r−P)ᵀQ(r−P) + Iz.
         for c in 0..nd {
             let cp = &self.comp[self.coord_body[c]];
-            let p = self.state[self.coord_body[c]].p;
+            let p = sub(self.state[self.coord_body[c]].p, self.state[0].r);
             let l = sub(cp.b, smul(cp.a, perp(p)));
             let qp = smul(cp.q, p);
             let h = cp.rqr - 2.0 * (p[0] * cp.qr[0] + p[1] * cp.qr[1])
@@ -601,13 +617,48 @@ impl Dynamics {
         }
     }
 
+    /// Add the antisymmetric gyroscopic part `B − Bᵀ` of the damping, where
+    /// `B_ij = Σ_b J_r,b,i (w_b · J_t,b,j)` (Munk moment and added-mass force derivatives).
+    fn add_gyroscopic(&self, out: &mut [f64]) {
+        let nd = self.coords.len();
+        let b_ij = |i: usize, j: usize| -> f64 {
+            // Only rotational rows see the Munk moment.
+            if matches!(self.coords[i], Coord::X | Coord::Y) {
+                return 0.0;
+            }
+            match self.coords[j] {
+                Coord::X => self.comp[self.coord_body[i]].f[0],
+                Coord::Y => self.comp[self.coord_body[i]].f[1],
+                _ => {
+                    let deeper = if self.nested[i * nd + j] {
+                        self.coord_body[j]
+                    } else if self.nested[j * nd + i] {
+                        self.coord_body[i]
+                    } else {
+                        return 0.0;
+                    };
+                    let c = &self.comp[deeper];
+                    let pj = self.col_p[j];
+                    c.m - (c.f[0] * -pj[1] + c.f[1] * pj[0])
+                }
+            }
+        };
+        for i in 0..nd {
+            for j in 0..i {
+                let v = b_ij(i, j) - b_ij(j, i);
+                out[i * nd + j] += v;
+                out[j * nd + i] -= v;
+            }
+        }
+    }
+
     /// Loads on each subtree (force and moment about the origin), leaf to root.
     fn accumulate_loads(&mut self, eff: impl Fn(&BodyLoad, &BodyState) -> (V2, f64)) {
         for i in 0..self.model.bodies.len() {
             let (f, tau) = eff(&self.loads[i], &self.state[i]);
             let c = &mut self.comp[i];
             c.f = f;
-            c.m = cross(self.state[i].r, f) + tau;
+            c.m = cross(sub(self.state[i].r, self.state[0].r), f) + tau;
         }
         for i in (1..self.model.bodies.len()).rev() {
             let p = self.model.bodies[i].parent;
@@ -620,7 +671,7 @@ impl Dynamics {
     /// Moment of subtree loads about body `b`'s pivot.
     fn subtree_moment(&self, b: usize) -> f64 {
         let c = &self.comp[b];
-        c.m - cross(self.state[b].p, c.f)
+        c.m - cross(sub(self.state[b].p, self.state[0].r), c.f)
     }
 
     /// Assemble `M(q)` and `g(q, q̇, t)` at a state; leaves body loads for later passes.
@@ -630,13 +681,14 @@ impl Dynamics {
         self.body_loads();
         let nd = self.coords.len();
         let mut mass = std::mem::take(&mut self.mass);
-        self.composite(|l| (l.mt, l.iz));
+        self.composite(|l| (l.mt, l.iz, [0.0; 2]));
         self.fill_from_composite(&mut mass);
         self.mass = mass;
         if damping {
             let mut d = std::mem::take(&mut self.damping);
-            self.composite(|l| (l.dt, 0.0));
+            self.composite(|l| (l.dt, 0.0, l.gyro));
             self.fill_from_composite(&mut d);
+            self.add_gyroscopic(&mut d);
             self.damping = d;
         }
         // g = Σ Jᵀ (F_ext − M_b a_bias) + joint torques.
@@ -737,8 +789,9 @@ impl Dynamics {
         self.clamp_force = self.comp[0].f;
     }
 
-    /// Assemble the matrix `M + a C + b K` of the implicit stage solve into the factor scratch
-    /// and factorise it; `C` is spring/servo damping plus drag damping, `K` the stiffness.
+    /// Assemble the matrix `M + a C + b K` of the implicit stage solve and factorise it (LU:
+    /// the gyroscopic part of `C` is antisymmetric); `C` is spring/servo damping plus fluid
+    /// damping, `K` the stiffness.
     pub(crate) fn factor_implicit(&mut self, a: f64, b: f64) -> bool {
         let nd = self.coords.len();
         for i in 0..nd * nd {
@@ -747,12 +800,17 @@ impl Dynamics {
         for i in 0..nd {
             self.wfactor[i * nd + i] += a * self.c_diag[i] + b * self.k_diag[i];
         }
-        cholesky(&mut self.wfactor, nd)
+        lu_factor(&mut self.wfactor, &mut self.wpiv, nd)
     }
 
     /// Solve with the factor from [`Dynamics::factor_implicit`].
     pub(crate) fn solve_factored(&self, x: &mut [f64]) {
-        cholesky_solve(&self.wfactor, self.coords.len(), x);
+        lu_solve(&self.wfactor, &self.wpiv, self.coords.len(), x);
+    }
+
+    /// Generalised drag-damping matrix of the last assembly with damping (row-major).
+    pub fn damping_matrix(&self) -> &[f64] {
+        &self.damping
     }
 
     /// Mass matrix of the last assembly (row-major).

@@ -166,7 +166,7 @@ pub struct Trajectory {
     pub joint_torque: Vec<Vec<f64>>,
     /// Quadratures at each sample: actuator work, electrical energy, reaction impulse x, y.
     pub quad: Vec<[f64; N_QUAD]>,
-    /// Body shapes over the last period(s).
+    /// Body shapes over the last period(s): head mass centre, joints, fin tip.
     pub shapes: Vec<Shape>,
     /// Solver statistics.
     pub stats: SolverStats,
@@ -191,7 +191,7 @@ pub struct Simulator<G: Gait> {
     w: Vec<f64>,
     f: Vec<f64>,
     tab: Tableau,
-    filter_error: bool,
+
     m_n: Vec<f64>,
     tmp: Vec<f64>,
     qdd: Vec<f64>,
@@ -230,7 +230,7 @@ impl<G: Gait> Simulator<G> {
             w: vec![0.0; n],
             f: vec![0.0; n],
             tab: Tableau::ros34pw2(),
-            filter_error: std::env::var_os("CAUDAL_NO_FILTER").is_none(),
+
             m_n: vec![0.0; nd * nd],
             tmp: vec![0.0; nd],
             qdd: vec![0.0; nd],
@@ -324,14 +324,19 @@ impl<G: Gait> Simulator<G> {
             tmp[i] = s - gh * dynamics.k_diag[i] * kk[i];
         }
         dynamics.solve_factored(tmp);
+        kk[nd..2 * nd].copy_from_slice(&tmp[..nd]);
         for i in 0..nd {
-            kk[nd + i] = tmp[i];
             kk[i] += gh * tmp[i];
         }
     }
 
     /// Run from the initial coordinates `q0` and velocities `v0`.
-    pub fn run(&mut self, q0: &[f64], v0: &[f64], opt: &SimOptions) -> Result<Trajectory, SimError> {
+    pub fn run(
+        &mut self,
+        q0: &[f64],
+        v0: &[f64],
+        opt: &SimOptions,
+    ) -> Result<Trajectory, SimError> {
         let nd = self.nd;
         if q0.len() != nd || v0.len() != nd {
             return Err(SimError::BadInitialState {
@@ -339,8 +344,18 @@ impl<G: Gait> Simulator<G> {
                 got: q0.len().min(v0.len()),
             });
         }
-        check_opt("duration_s", opt.duration, opt.duration > 0.0 && opt.duration.is_finite(), "> 0")?;
-        check_opt("rtol", opt.rtol, opt.rtol > 1e-14 && opt.rtol < 1.0, "1e-14 < rtol < 1")?;
+        check_opt(
+            "duration_s",
+            opt.duration,
+            opt.duration > 0.0 && opt.duration.is_finite(),
+            "> 0",
+        )?;
+        check_opt(
+            "rtol",
+            opt.rtol,
+            opt.rtol > 1e-14 && opt.rtol < 1.0,
+            "1e-14 < rtol < 1",
+        )?;
         check_opt("atol", opt.atol, opt.atol > 0.0, "> 0")?;
         check_opt(
             "samples_per_cycle",
@@ -438,23 +453,18 @@ impl<G: Gait> Simulator<G> {
                 self.y2[i] = yn;
                 self.w[i] = e;
             }
-            if self.filter_error {
-                Self::stage_solve(&mut self.w, gh, nd, &self.m_n, &mut self.tmp, &self.dynamics);
-            }
+            Self::stage_solve(
+                &mut self.w,
+                gh,
+                nd,
+                &self.m_n,
+                &mut self.tmp,
+                &self.dynamics,
+            );
             let mut err = 0.0;
             for i in 0..err_len {
                 let sc = opt.atol + opt.rtol * self.y2[i].abs().max(self.y[i].abs());
                 err += (self.w[i] / sc).powi(2);
-            }
-            if std::env::var_os("CAUDAL_DEBUG_STEPS").is_some() && self.stats.steps % 500 == 0 {
-                let mut worst = (0usize, 0.0f64);
-                for i in 0..err_len {
-                    let sc = opt.atol + opt.rtol * self.y2[i].abs().max(self.y[i].abs());
-                    if (self.w[i] / sc).abs() > worst.1 {
-                        worst = (i, (self.w[i] / sc).abs());
-                    }
-                }
-                eprintln!("t={t:.4} h={h_try:.3e} err={:.3} worst={worst:?} nd={nd}", (err / err_len as f64).sqrt());
             }
             let err = (err / err_len as f64).sqrt();
             if !err.is_finite() {
@@ -528,12 +538,12 @@ impl<G: Gait> Simulator<G> {
         }
     }
 
-    /// Body outline for drawing: head nose, joint origins, fin tip.
+    /// Body outline for drawing: head mass centre, joint origins, fin tip.
     pub fn shape_points(&self) -> Vec<V2> {
         let d = &self.dynamics;
         let st = d.body_states();
         let mut pts = Vec::with_capacity(st.len() + 1);
-        pts.push(d.point(0, d.model().bodies[0].tip));
+        pts.push(st[0].r);
         for s in st.iter().skip(1) {
             pts.push(s.p);
         }
@@ -575,14 +585,24 @@ impl Tableau {
         let alpha = [
             [0.0, 0.0, 0.0, 0.0],
             [8.717_330_430_169_18e-1, 0.0, 0.0, 0.0],
-            [8.445_706_001_536_942e-1, -1.129_906_423_648_418_5e-1, 0.0, 0.0],
+            [
+                8.445_706_001_536_942e-1,
+                -1.129_906_423_648_418_5e-1,
+                0.0,
+                0.0,
+            ],
             [0.0, 0.0, 1.0, 0.0],
         ];
         let gam = [
             [g, 0.0, 0.0, 0.0],
             [-8.717_330_430_169_18e-1, g, 0.0, 0.0],
             [-9.033_805_701_304_408e-1, 5.418_067_238_809_533e-2, g, 0.0],
-            [2.421_238_070_609_535e-1, -1.223_250_583_904_514_7, 5.452_602_553_351_021e-1, g],
+            [
+                2.421_238_070_609_535e-1,
+                -1.223_250_583_904_514_7,
+                5.452_602_553_351_021e-1,
+                g,
+            ],
         ];
         let b = [
             2.421_238_070_609_535e-1,
@@ -647,7 +667,12 @@ impl Tableau {
     }
 }
 
-fn check_opt(field: &'static str, value: f64, ok: bool, allowed: &'static str) -> Result<(), SimError> {
+fn check_opt(
+    field: &'static str,
+    value: f64,
+    ok: bool,
+    allowed: &'static str,
+) -> Result<(), SimError> {
     if ok {
         Ok(())
     } else {

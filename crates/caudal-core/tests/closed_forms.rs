@@ -99,5 +99,8 @@ fn munk_moment_turns_a_body_with_unequal_added_masses() {
     };
     let tr = sim.run(&[0.0; 3], &[0.3, 0.1, 0.0], &opt).expect("run");
     let yaw_rate = *tr.yaw_rate.last().unwrap();
-    assert!(yaw_rate < 0.0, "Munk moment should turn the body clockwise, got {yaw_rate}");
+    assert!(
+        yaw_rate < 0.0,
+        "Munk moment should turn the body clockwise, got {yaw_rate}"
+    );
 }

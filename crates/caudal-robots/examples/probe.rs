@@ -13,7 +13,16 @@ fn main() {
     if let Some(b) = a.get(7) {
         g.bias_deg = b.parse().expect("bias");
     }
-    let m = build(&file, &BuildOptions { gait: g, thrust_test: false, current_m_s: None, joint_model: None }).expect("build");
+    let m = build(
+        &file,
+        &BuildOptions {
+            gait: g,
+            thrust_test: false,
+            current_m_s: None,
+            joint_model: None,
+        },
+    )
+    .expect("build");
     let mut opt = m.sim.clone();
     if let Some(r) = a.get(5) {
         opt.rtol = r.parse().expect("rtol");
@@ -25,7 +34,16 @@ fn main() {
     let t0 = std::time::Instant::now();
     let tr = sim.run(&m.q0, &m.v0, &opt).expect("run");
     let wall = t0.elapsed().as_secs_f64();
-    let s = summarize(&tr, &MetricInputs { mass: m.mass, gravity: m.gravity, body_length: m.body_length, clamped: false }).expect("summary");
+    let s = summarize(
+        &tr,
+        &MetricInputs {
+            mass: m.mass,
+            gravity: m.gravity,
+            body_length: m.body_length,
+            clamped: false,
+        },
+    )
+    .expect("summary");
     println!("U={:.4} P={:.3} Pel={:.2} cot={:?} cotel={:?} tip={:.4} yaw={:.3}deg/s steady={} | steps={} rej={} wall={:.4}s rtf={:.0}",
         s.speed, s.mean_power, s.electrical_power, s.cot, s.cot_electrical, s.fin_tip_amplitude, s.yaw_rate.to_degrees(), s.steady, tr.stats.steps, tr.stats.rejected, wall, opt.duration / wall);
 }

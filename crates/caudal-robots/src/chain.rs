@@ -5,8 +5,8 @@
 //! front joint and the link extends to `(−lᵢ, 0)` (Table 3.1 lengths). The fin is `q` equal
 //! segments of length `ζ = L/q` cut from the trapezoid `L₁ → L₂` (Fig. 3.15); segment `i`
 //! has area `Sᵢ` and span `h_fi` at its centroid (eq. 3.17), mass from the plate, and a
-//! torsional spring at its front with `kᵢ = E Iᵢ / ζ` (eq. 3.19), `Iᵢ = wᵢ t³/12` at the
-//! segment's mean span `wᵢ`, and damping `c_k kᵢ` (eq. 3.20).
+//! torsional spring at its front with `kᵢ = E Iᵢ / ℓᵢ` (eq. 3.19; `ℓᵢ = ζ`, `ζ/2` at the root,
+//! see docs/assumptions.md), `Iᵢ = w t³/12`, and damping `c_k kᵢ` (eq. 3.20).
 
 use crate::error::RobotError;
 use crate::gait::{GaitKind, GaitSpec};
@@ -214,17 +214,15 @@ pub fn build(f: &RobotFile, opt: &BuildOptions) -> Result<RobotModel, RobotError
             }
             .scaled(fluid_on),
         });
-        actuators.push(Actuator {
-            body: i + 1,
-            servo,
-        });
+        actuators.push(Actuator { body: i + 1, servo });
         prev_tip = [-l.length_m, 0.0];
     }
     let fin_first_body = bodies.len();
     let fin = &f.fin;
     let q = fin.segments;
     let zeta = fin.length_m / q as f64;
-    let span = |s: f64| fin.leading_edge_m + (fin.trailing_edge_m - fin.leading_edge_m) * s / fin.length_m;
+    let span =
+        |s: f64| fin.leading_edge_m + (fin.trailing_edge_m - fin.leading_edge_m) * s / fin.length_m;
     for i in 0..q {
         let (ha, hb) = (span(i as f64 * zeta), span((i + 1) as f64 * zeta));
         let area = 0.5 * zeta * (ha + hb);
@@ -236,8 +234,16 @@ pub fn build(f: &RobotFile, opt: &BuildOptions) -> Result<RobotModel, RobotError
         };
         let h_cm = ha + (hb - ha) * tau / zeta;
         let mass = fin.density_kg_m3 * fin.thickness_m * area;
-        let w_mid = 0.5 * (ha + hb);
-        let k = fin.youngs_modulus_pa * w_mid * fin.thickness_m.powi(3) / 12.0 / zeta; // eq. (3.19)
+        // Hinge i at s = iζ lumps the bending flexibility of the beam between the centres of
+        // the segments it joins (the root hinge: from the root to the first centre), so
+        // k = E I / ℓ with ℓ = ζ (ζ/2 at the root), I at the middle of that interval: the
+        // midpoint rule, second-order convergent in q (eq. 3.19 with the interval explicit).
+        let (lump, s_mid) = if i == 0 {
+            (0.5 * zeta, 0.25 * zeta)
+        } else {
+            (zeta, i as f64 * zeta)
+        };
+        let k = fin.youngs_modulus_pa * span(s_mid) * fin.thickness_m.powi(3) / 12.0 / lump; // eq. (3.19)
         let parent = bodies.len() - 1;
         bodies.push(Body {
             name: format!("fin{}", i + 1),

@@ -54,7 +54,11 @@ pub fn check_range(field: &str, v: f64, lo: f64, hi: f64) -> Result<f64, RobotEr
     if v.is_finite() && v >= lo && v <= hi {
         Ok(v)
     } else {
-        Err(RobotError::field(field, v, format!("{lo} ≤ {field} ≤ {hi}")))
+        Err(RobotError::field(
+            field,
+            v,
+            format!("{lo} ≤ {field} ≤ {hi}"),
+        ))
     }
 }
 

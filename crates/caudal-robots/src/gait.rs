@@ -73,7 +73,11 @@ impl GaitSpec {
         check_range(&f("phase_lag_deg"), self.phase_lag_deg, -360.0, 360.0)?;
         check_range(&f("bias_deg"), self.bias_deg, -180.0, 180.0)?;
         check_range(&f("coupling_per_s"), self.coupling_per_s, 0.0, 1e4)?;
-        check_positive(&f("lambda_amplitude_per_s"), self.lambda_amplitude_per_s, 1e4)?;
+        check_positive(
+            &f("lambda_amplitude_per_s"),
+            self.lambda_amplitude_per_s,
+            1e4,
+        )?;
         check_positive(&f("lambda_bias_per_s"), self.lambda_bias_per_s, 1e4)?;
         check_range(&f("wave_c1"), self.wave_c1, -10.0, 10.0)?;
         check_range(&f("wave_c2_per_m"), self.wave_c2_per_m, -100.0, 100.0)?;

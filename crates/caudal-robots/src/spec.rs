@@ -282,7 +282,12 @@ impl RobotFile {
         check_range("head.joint_offset_m", h.joint_offset_m, 0.0, 10.0)?;
         check_range("head.area_x_m2", h.area_x_m2, 0.0, 100.0)?;
         check_range("head.area_y_m2", h.area_y_m2, 0.0, 100.0)?;
-        check_range("head.friction_coefficient", h.friction_coefficient, 0.0, 10.0)?;
+        check_range(
+            "head.friction_coefficient",
+            h.friction_coefficient,
+            0.0,
+            10.0,
+        )?;
         check_range("head.drag_coefficient", h.drag_coefficient, 0.0, 10.0)?;
         if let Some(k) = h.lamb_k1 {
             check_range("head.lamb_k1", k, 0.0, 10.0)?;
@@ -293,8 +298,18 @@ impl RobotFile {
         check_range("head.lamb_k_yaw", h.lamb_k_yaw, 0.0, 10.0)?;
         let t = &self.tail;
         check_range("tail.drag_coefficient", t.drag_coefficient, 0.0, 10.0)?;
-        check_range("tail.friction_coefficient", t.friction_coefficient, 0.0, 10.0)?;
-        check_range("tail.added_mass_coefficient", t.added_mass_coefficient, 0.0, 10.0)?;
+        check_range(
+            "tail.friction_coefficient",
+            t.friction_coefficient,
+            0.0,
+            10.0,
+        )?;
+        check_range(
+            "tail.added_mass_coefficient",
+            t.added_mass_coefficient,
+            0.0,
+            10.0,
+        )?;
         if self.links.is_empty() || self.links.len() > 24 {
             return Err(RobotError::field(
                 "links",
@@ -331,15 +346,29 @@ impl RobotFile {
         }
         check_range("fin.damping_s", fin.damping_s, 0.0, 10.0)?;
         check_range("fin.drag_coefficient", fin.drag_coefficient, 0.0, 10.0)?;
-        check_range("fin.added_mass_coefficient", fin.added_mass_coefficient, 0.0, 10.0)?;
+        check_range(
+            "fin.added_mass_coefficient",
+            fin.added_mass_coefficient,
+            0.0,
+            10.0,
+        )?;
         let s = &self.servo;
         check_positive("servo.no_load_speed_rpm", s.no_load_speed_rpm, 1e5)?;
         check_positive("servo.stall_torque_n_m", s.stall_torque_n_m, 1e4)?;
         check_positive("servo.supply_voltage_v", s.supply_voltage_v, 1e3)?;
         check_range("servo.idle_current_a", s.idle_current_a, 0.0, 100.0)?;
         check_positive("servo.max_frequency_hz", s.max_frequency_hz, 100.0)?;
-        check_positive("servo.position_gain_n_m_per_rad", s.position_gain_n_m_per_rad, 1e5)?;
-        check_range("servo.rate_gain_n_m_s_per_rad", s.rate_gain_n_m_s_per_rad, 0.0, 1e4)?;
+        check_positive(
+            "servo.position_gain_n_m_per_rad",
+            s.position_gain_n_m_per_rad,
+            1e5,
+        )?;
+        check_range(
+            "servo.rate_gain_n_m_s_per_rad",
+            s.rate_gain_n_m_s_per_rad,
+            0.0,
+            1e4,
+        )?;
         let sim = &self.simulation;
         check_positive("simulation.duration_s", sim.duration_s, 1e6)?;
         check_range("simulation.rtol", sim.rtol, 1e-12, 0.1)?;

@@ -33,7 +33,10 @@ fn built(file: &RobotFile, g: GaitSpec) -> RobotModel {
     .expect("builds")
 }
 
-fn run(m: RobotModel, opt: &SimOptions) -> (Summary, Simulator<Box<dyn Gait>>, caudal_core::Trajectory) {
+fn run(
+    m: RobotModel,
+    opt: &SimOptions,
+) -> (Summary, Simulator<Box<dyn Gait>>, caudal_core::Trajectory) {
     let inp = MetricInputs {
         mass: m.mass,
         gravity: m.gravity,
@@ -67,13 +70,19 @@ fn vacuum_beating_tail_keeps_total_momentum() {
         let h = d.angular_momentum();
         // The robot moved and wiggled (the test is not vacuous) …
         let moved = tr.yaw.iter().fold(0.0f64, |a, &y| a.max(y.abs()));
-        assert!(moved > 1e-3, "head yaw should respond to the tail, max {moved}");
+        assert!(
+            moved > 1e-3,
+            "head yaw should respond to the tail, max {moved}"
+        );
         // … but total momentum started at zero and stays there.
         errs.push(p[0].abs().max(p[1].abs()).max(h.abs()));
     }
     // Momentum scale: the tail's links move at ~1 m/s with ~1 kg.
     assert!(errs[1] < 1e-6, "momentum drift {errs:?}");
-    assert!(errs[1] < 0.1 * errs[0], "drift must shrink with the tolerance: {errs:?}");
+    assert!(
+        errs[1] < 0.1 * errs[0],
+        "drift must shrink with the tolerance: {errs:?}"
+    );
 }
 
 #[test]
@@ -89,6 +98,14 @@ fn vacuum_plucked_fin_conserves_energy_without_damping() {
     }
     let nd = q0.len();
     let inp_v0 = vec![0.0; nd];
+    // Energy at release (all in the springs), from the model itself.
+    let e_init = {
+        let mut d = m.dynamics.clone();
+        let cmd = vec![caudal_core::JointCommand::default(); 8];
+        d.kinematics(&q0, &inp_v0, None, &cmd);
+        d.spring_energy() + d.kinetic_energy()
+    };
+    assert!(e_init > 0.0);
     let mut sim = Simulator::new(m.dynamics, m.gait, m.actuators).expect("sim");
     let mut drift = Vec::new();
     for rtol in [1e-5, 1e-8] {
@@ -96,25 +113,15 @@ fn vacuum_plucked_fin_conserves_energy_without_damping() {
         let d = sim.dynamics();
         let e_end = d.kinetic_energy() + d.spring_energy();
         let ke = d.kinetic_energy();
-        let e0 = {
-            // Energy at release is all in the springs.
-            let f3 = robot(3);
-            let fin = &f3.fin;
-            let zeta = fin.length_m / fin.segments as f64;
-            (0..fin.segments)
-                .map(|i| {
-                    let s = (i as f64 + 0.5) * zeta / fin.length_m;
-                    let w = fin.leading_edge_m + (fin.trailing_edge_m - fin.leading_edge_m) * s;
-                    let k = fin.youngs_modulus_pa * w * fin.thickness_m.powi(3) / 12.0 / zeta;
-                    0.5 * k * 0.05f64.powi(2)
-                })
-                .sum::<f64>()
-        };
+        let e0 = e_init;
         assert!(ke > 0.05 * e0, "the fin must be moving (ke {ke}, e0 {e0})");
         drift.push(((e_end - e0) / e0).abs());
     }
     assert!(drift[1] < 1e-5, "energy drift {drift:?}");
-    assert!(drift[1] < drift[0], "drift must shrink with the tolerance {drift:?}");
+    assert!(
+        drift[1] < drift[0],
+        "drift must shrink with the tolerance {drift:?}"
+    );
 }
 
 #[test]
@@ -133,8 +140,15 @@ fn zero_bias_swims_straight() {
     // heading over the second half of the run does not change.
     let n = tr.yaw.len();
     let dpsi = (tr.yaw[n - 1] - tr.yaw[n / 2]).abs();
-    assert!(dpsi < 1e-3, "heading changed by {dpsi} rad while swimming 'straight'");
-    assert!(s.yaw_rate.abs().to_degrees() < 0.5, "yaw rate {} deg/s", s.yaw_rate.to_degrees());
+    assert!(
+        dpsi < 1e-3,
+        "heading changed by {dpsi} rad while swimming 'straight'"
+    );
+    assert!(
+        s.yaw_rate.abs().to_degrees() < 0.5,
+        "yaw rate {} deg/s",
+        s.yaw_rate.to_degrees()
+    );
 }
 
 #[test]
@@ -145,14 +159,21 @@ fn mirrored_bias_gives_exactly_mirrored_motion() {
         let m = built(&f, gait(30.0, 2.0, 30.0, b));
         let cpg = caudal_core::Cpg::new(caudal_core::CpgParams {
             frequency: 2.0,
-            amplitude: vec![0.0, 30f64.to_radians(), 30f64.to_radians(), 30f64.to_radians()],
+            amplitude: vec![
+                0.0,
+                30f64.to_radians(),
+                30f64.to_radians(),
+                30f64.to_radians(),
+            ],
             bias: vec![b.to_radians(), 0.0, 0.0, 0.0],
             phase_lag: 30f64.to_radians(),
             coupling: 10.0,
             lambda_amplitude: 10.0,
             lambda_bias: 10.0,
         });
-        let phases: Vec<f64> = (0..4).map(|i| -(i as f64) * 30f64.to_radians() + shift).collect();
+        let phases: Vec<f64> = (0..4)
+            .map(|i| -(i as f64) * 30f64.to_radians() + shift)
+            .collect();
         let g: Box<dyn Gait> = Box::new(cpg.with_initial_phases(phases));
         let mut sim = Simulator::new(m.dynamics, g, m.actuators).expect("sim");
         sim.run(&m.q0, &m.v0, &opts(4.0, 1e-6)).expect("runs")
@@ -166,7 +187,10 @@ fn mirrored_bias_gives_exactly_mirrored_motion() {
         assert!((l.yaw[k] + r.yaw[k]).abs() < 1e-6);
     }
     let turned = l.yaw.last().unwrap().abs();
-    assert!(turned > 0.02, "a 10° bias must turn the robot (turned {turned} rad)");
+    assert!(
+        turned > 0.02,
+        "a 10° bias must turn the robot (turned {turned} rad)"
+    );
 }
 
 #[test]
@@ -200,7 +224,9 @@ fn cpg_locks_to_commanded_lags_from_random_phases() {
     // Deterministic pseudo-random initial phases.
     let mut seed = 12345u64;
     let mut rnd = || {
-        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (seed >> 11) as f64 / (1u64 << 53) as f64 * std::f64::consts::TAU
     };
     for trial in 0..5 {

@@ -1,1 +1,11 @@
-//! placeholder
+//! # caudal-study
+//!
+//! Studies on top of the robots: [`case`] runs one simulation case (what `caudal simulate`
+//! does) and [`tadpole`] reproduces the chapter-3 results of the thesis for `caudal validate
+//! tadpole`. Sweeps run on rayon; every case is a pure function of its inputs, so results do
+//! not depend on the thread count.
+
+pub mod case;
+pub mod tadpole;
+
+pub use case::{run_case, Case, CaseOutput, StudyError};

@@ -105,7 +105,8 @@ impl Cpg {
                     if j < n {
                         let d = s[5 * j] - gi - self.gamma_bias(i, j);
                         r += self.p.coupling
-                            * (s[5 * j + 2] * d.sin() + s[5 * j + 1] * d.cos() * (rate[j] - rate[i]));
+                            * (s[5 * j + 2] * d.sin()
+                                + s[5 * j + 1] * d.cos() * (rate[j] - rate[i]));
                     }
                 }
                 rd[i] = r;
@@ -151,7 +152,13 @@ impl Gait for Cpg {
         self.phase_rates(s, &mut rate[..n], Some(&mut rate_d[..n]));
         let (l1, l2) = (self.p.lambda_amplitude, self.p.lambda_bias);
         for i in 0..n {
-            let (g, a, ad, b, bd) = (s[5 * i], s[5 * i + 1], s[5 * i + 2], s[5 * i + 3], s[5 * i + 4]);
+            let (g, a, ad, b, bd) = (
+                s[5 * i],
+                s[5 * i + 1],
+                s[5 * i + 2],
+                s[5 * i + 3],
+                s[5 * i + 4],
+            );
             let add = l1 * (l1 / 4.0 * (self.p.amplitude[i] - a) - ad);
             let bdd = l2 * (l2 / 4.0 * (self.p.bias[i] - b) - bd);
             let (sg, cg) = g.sin_cos();

@@ -1,0 +1,138 @@
+//! One simulation case: a robot file, gait settings and run options in; summary and
+//! trajectory out.
+
+use caudal_core::{summarize, MetricInputs, SimError, Simulator, Summary, Trajectory};
+use caudal_robots::spec::JointModel;
+use caudal_robots::{build, BuildOptions, GaitSpec, RobotError, RobotFile};
+
+/// Errors of a study case.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum StudyError {
+    /// The robot or its options are invalid.
+    #[error(transparent)]
+    Robot(#[from] RobotError),
+    /// The simulation failed.
+    #[error("simulation failed: {0}")]
+    Sim(#[from] SimError),
+    /// The run was too short for any metric.
+    #[error("duration_s = {duration} is shorter than one beat period ({period} s); metrics need at least two periods")]
+    TooShort {
+        /// Duration, s.
+        duration: f64,
+        /// Period, s.
+        period: f64,
+    },
+}
+
+/// What to run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Case {
+    /// Gait.
+    pub gait: GaitSpec,
+    /// Clamp the head (thrust test).
+    pub thrust_test: bool,
+    /// Current, m/s (None: the file's).
+    pub current_m_s: Option<f64>,
+    /// Joint model (None: the file's).
+    pub joint_model: Option<JointModel>,
+    /// Duration, s (None: the file's).
+    pub duration_s: Option<f64>,
+    /// Relative tolerance (None: the file's).
+    pub rtol: Option<f64>,
+    /// Samples per period (None: the file's).
+    pub samples_per_cycle: Option<usize>,
+}
+
+impl Case {
+    /// A case with the given gait and everything else from the file.
+    pub fn with_gait(gait: GaitSpec) -> Self {
+        Self {
+            gait,
+            thrust_test: false,
+            current_m_s: None,
+            joint_model: None,
+            duration_s: None,
+            rtol: None,
+            samples_per_cycle: None,
+        }
+    }
+}
+
+/// Results of one case.
+#[derive(Clone, Debug)]
+pub struct CaseOutput {
+    /// Metrics.
+    pub summary: Summary,
+    /// Sampled trajectory.
+    pub trajectory: Trajectory,
+    /// Warnings from building the model.
+    pub warnings: Vec<String>,
+    /// Robot mass, kg.
+    pub mass: f64,
+    /// Body length, m.
+    pub body_length: f64,
+    /// Names of the bodies (columns of joint angles).
+    pub body_names: Vec<String>,
+    /// Half the head's length (drawing), m.
+    pub head_half_length: f64,
+}
+
+/// Run one case.
+pub fn run_case(file: &RobotFile, case: &Case) -> Result<CaseOutput, StudyError> {
+    let m = build(
+        file,
+        &BuildOptions {
+            gait: case.gait.clone(),
+            thrust_test: case.thrust_test,
+            current_m_s: case.current_m_s,
+            joint_model: case.joint_model,
+        },
+    )?;
+    let mut opt = m.sim.clone();
+    if let Some(d) = case.duration_s {
+        opt.duration = d;
+    }
+    if let Some(r) = case.rtol {
+        opt.rtol = r;
+        opt.atol = opt.atol.min(r * 1e-2);
+    }
+    if let Some(s) = case.samples_per_cycle {
+        opt.samples_per_cycle = s;
+    }
+    let period = 1.0 / case.gait.frequency_hz;
+    if opt.duration < 2.0 * period {
+        return Err(StudyError::TooShort {
+            duration: opt.duration,
+            period,
+        });
+    }
+    let inputs = MetricInputs {
+        mass: m.mass,
+        gravity: m.gravity,
+        body_length: m.body_length,
+        clamped: case.thrust_test,
+    };
+    let body_names = m
+        .dynamics
+        .model()
+        .bodies
+        .iter()
+        .map(|b| b.name.clone())
+        .collect();
+    let mut sim = Simulator::new(m.dynamics, m.gait, m.actuators).map_err(RobotError::from)?;
+    let trajectory = sim.run(&m.q0, &m.v0, &opt)?;
+    let summary = summarize(&trajectory, &inputs).ok_or(StudyError::TooShort {
+        duration: opt.duration,
+        period,
+    })?;
+    Ok(CaseOutput {
+        summary,
+        trajectory,
+        warnings: m.warnings,
+        mass: m.mass,
+        body_length: m.body_length,
+        body_names,
+        head_half_length: 0.5 * file.head.length_m,
+    })
+}
