@@ -40,6 +40,38 @@ pub fn rot_t(c: f64, s: f64, a: V2) -> V2 {
     [c * a[0] + s * a[1], -s * a[0] + c * a[1]]
 }
 
+/// `(sin x, cos x)`: Taylor series to 1e-16 for |x| < 0.8 (joint angles are mostly small),
+/// the library's `sin_cos` otherwise.
+#[inline]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    if x.abs() >= 0.8 {
+        return x.sin_cos();
+    }
+    let x2 = x * x;
+    // sin: x Σ (−x²)^k/(2k+1)!, k ≤ 8; cos: Σ (−x²)^k/(2k)!, k ≤ 9.
+    let s = x
+        * (1.0
+            + x2 * (-1.0 / 6.0
+                + x2 * (1.0 / 120.0
+                    + x2 * (-1.0 / 5040.0
+                        + x2 * (1.0 / 362_880.0
+                            + x2 * (-1.0 / 39_916_800.0
+                                + x2 * (1.0 / 6_227_020_800.0
+                                    + x2 * (-1.0 / 1_307_674_368_000.0
+                                        + x2 * (1.0 / 355_687_428_096_000.0)))))))));
+    let c = 1.0
+        + x2 * (-0.5
+            + x2 * (1.0 / 24.0
+                + x2 * (-1.0 / 720.0
+                    + x2 * (1.0 / 40_320.0
+                        + x2 * (-1.0 / 3_628_800.0
+                            + x2 * (1.0 / 479_001_600.0
+                                + x2 * (-1.0 / 87_178_291_200.0
+                                    + x2 * (1.0 / 20_922_789_888_000.0
+                                        + x2 * (-1.0 / 6_402_373_705_728_000.0)))))))));
+    (s, c)
+}
+
 /// Symmetric 2×2 tensor `[xx, xy, yy]`.
 pub type S2 = [f64; 3];
 
@@ -138,8 +170,9 @@ pub fn lu_factor(a: &mut [f64], piv: &mut [usize], n: usize) -> bool {
         if d == 0.0 || !d.is_finite() {
             return false;
         }
+        let inv = 1.0 / d;
         for i in k + 1..n {
-            let f = a[i * n + k] / d;
+            let f = a[i * n + k] * inv;
             a[i * n + k] = f;
             for j in k + 1..n {
                 a[i * n + j] -= f * a[k * n + j];
@@ -197,6 +230,16 @@ mod tests {
         cholesky_solve(&l, n, &mut b);
         for i in 0..n {
             assert!((b[i] - x_true[i]).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn fast_sin_cos_matches_library() {
+        for i in -2000..=2000 {
+            let x = i as f64 * 1e-3;
+            let (s, c) = sin_cos(x);
+            assert!((s - x.sin()).abs() < 2e-16, "sin {x}");
+            assert!((c - x.cos()).abs() < 2e-16, "cos {x}");
         }
     }
 

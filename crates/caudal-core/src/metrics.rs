@@ -2,8 +2,9 @@
 //!
 //! **Steady rule.** Cycle speeds `U_k = |P(kT) − P((k−1)T)| / T` are taken over complete
 //! periods. The averaging window is the last quarter of the complete periods (at least one,
-//! and never the first period). The run counts as steady when the cycle speeds in the window
-//! spread by less than 2 % of their mean (or by less than 1 mm/s).
+//! and never the first period). The run counts as steady when the cycle speeds of the window
+//! and of the period just before it spread by less than 2 % of their mean (or by less than
+//! 1 mm/s); a run with a single complete period is never steady.
 
 use crate::sim::Trajectory;
 

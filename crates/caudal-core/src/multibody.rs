@@ -266,6 +266,8 @@ pub struct Dynamics {
     /// Diagonal spring stiffness and damping of each coordinate (for the implicit solve).
     pub(crate) k_diag: Vec<f64>,
     pub(crate) c_diag: Vec<f64>,
+    /// Head-yaw column of the stiffness (implicit solve only).
+    pub(crate) k_yaw: Vec<f64>,
 }
 
 impl Dynamics {
@@ -370,6 +372,7 @@ impl Dynamics {
             clamp_force: [0.0; 2],
             k_diag,
             c_diag,
+            k_yaw: vec![0.0; nd],
             model,
         })
     }
@@ -470,7 +473,9 @@ impl Dynamics {
                 par.pdd[1] + par.alpha * d[0] - par.omega * par.omega * d[1],
             ];
             let angle = par.angle + th;
-            let (s, c) = angle.sin_cos();
+            // Rotate the parent's frame by the joint angle (angle addition).
+            let (sj, cj) = crate::linalg::sin_cos(th);
+            let (c, s) = (par.c * cj - par.s * sj, par.s * cj + par.c * sj);
             let omega = par.omega + thd;
             let alpha = par.alpha + thdd;
             // Mass centre (eqs. 3.4, 3.5).
@@ -792,15 +797,37 @@ impl Dynamics {
     /// Assemble the matrix `M + a C + b K` of the implicit stage solve and factorise it (LU:
     /// the gyroscopic part of `C` is antisymmetric); `C` is spring/servo damping plus fluid
     /// damping, `K` the stiffness.
-    pub(crate) fn factor_implicit(&mut self, a: f64, b: f64) -> bool {
+    pub(crate) fn factor_implicit(&mut self, a: f64, b: f64, v: &[f64], qdd: &[f64]) -> bool {
         let nd = self.coords.len();
+        self.yaw_stiffness(v, qdd);
         for i in 0..nd * nd {
             self.wfactor[i] = self.mass[i] + a * self.damping[i];
         }
         for i in 0..nd {
             self.wfactor[i * nd + i] += a * self.c_diag[i] + b * self.k_diag[i];
         }
+        if self.model.base == BaseMode::Floating {
+            for i in 0..nd {
+                self.wfactor[i * nd + 2] += b * self.k_yaw[i];
+            }
+        }
         lu_factor(&mut self.wfactor, &mut self.wpiv, nd)
+    }
+
+    /// The head-yaw column of the stiffness `K = −M ∂q̈/∂q`: turning the whole robot at fixed
+    /// velocities turns the water's velocity relative to it (the drag "weathervane" term) and
+    /// turns the translational accelerations with it.
+    fn yaw_stiffness(&mut self, v: &[f64], qdd: &[f64]) {
+        let nd = self.coords.len();
+        if self.model.base != BaseMode::Floating {
+            return;
+        }
+        let rel = sub([v[0], v[1]], self.model.current);
+        for i in 0..nd {
+            self.k_yaw[i] = self.damping[i * nd] * rel[1] - self.damping[i * nd + 1] * rel[0]
+                + qdd[1] * self.mass[i * nd]
+                - qdd[0] * self.mass[i * nd + 1];
+        }
     }
 
     /// Solve with the factor from [`Dynamics::factor_implicit`].

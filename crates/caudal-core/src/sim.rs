@@ -262,14 +262,15 @@ impl<G: Gait> Simulator<G> {
         let (q, rest) = y.split_at(nd);
         let (v, rest) = rest.split_at(nd);
         let gs = &rest[..self.ng];
-        self.gait.commands(t, gs, &mut self.cmd);
+        self.gait
+            .evaluate(t, gs, &mut self.cmd, &mut self.f[2 * nd..2 * nd + self.ng]);
         self.dynamics.assemble(q, v, &self.cmd, prepare.is_some());
         if !self.dynamics.accelerations(&mut self.qdd) {
             return Err(SimError::Singular { time: t });
         }
         if let Some(gh) = prepare {
             self.m_n.copy_from_slice(self.dynamics.mass_matrix());
-            if !self.dynamics.factor_implicit(gh, gh * gh) {
+            if !self.dynamics.factor_implicit(gh, gh * gh, v, &self.qdd) {
                 return Err(SimError::Singular { time: t });
             }
             self.stats.factorizations += 1;
@@ -279,8 +280,6 @@ impl<G: Gait> Simulator<G> {
         let f = &mut self.f;
         f[..nd].copy_from_slice(v);
         f[nd..2 * nd].copy_from_slice(&self.qdd);
-        self.gait
-            .derivative(t, gs, &mut f[2 * nd..2 * nd + self.ng]);
         let (pm, pe) = self.powers();
         let fc = self.dynamics.clamp_force();
         let o = 2 * nd + self.ng;
@@ -322,6 +321,11 @@ impl<G: Gait> Simulator<G> {
                 s += m_n[i * nd + j] * kk[nd + j];
             }
             tmp[i] = s - gh * dynamics.k_diag[i] * kk[i];
+        }
+        if dynamics.model().base == crate::multibody::BaseMode::Floating {
+            for i in 0..nd {
+                tmp[i] -= gh * dynamics.k_yaw[i] * kk[2];
+            }
         }
         dynamics.solve_factored(tmp);
         kk[nd..2 * nd].copy_from_slice(&tmp[..nd]);
@@ -408,7 +412,6 @@ impl<G: Gait> Simulator<G> {
             };
             let h_try = h.min(target - t);
             let gh = self.tab.gamma * h_try;
-            let n = self.y.len();
             for st in 0..self.tab.stages {
                 if st == 0 {
                     self.rhs(t, Which::Y, Some(gh))?;
@@ -420,38 +423,30 @@ impl<G: Gait> Simulator<G> {
                         }
                     }
                 } else {
-                    for i in 0..n {
-                        let mut acc = self.y[i];
-                        for j in 0..st {
-                            acc += self.tab.a[st][j] * self.u[j][i];
-                        }
-                        self.y2[i] = acc;
+                    self.y2.copy_from_slice(&self.y);
+                    for j in 0..st {
+                        axpy(self.tab.a[st][j], &self.u[j], &mut self.y2);
                     }
                     self.rhs(t + self.tab.c[st] * h_try, Which::Y2, None)?;
                 }
                 // r = F + Σ (c_ij / h) u_j, then u_i = γh (I − γhW)⁻¹ r.
                 let (done, rest) = self.u.split_at_mut(st);
                 let ui = &mut rest[0];
-                for i in 0..n {
-                    let mut r = self.f[i];
-                    for (j, uj) in done.iter().enumerate() {
-                        r += self.tab.cm[st][j] / h_try * uj[i];
-                    }
-                    ui[i] = gh * r;
+                for (u, f) in ui.iter_mut().zip(&self.f) {
+                    *u = gh * f;
+                }
+                for (j, uj) in done.iter().enumerate() {
+                    axpy(gh * self.tab.cm[st][j] / h_try, uj, ui);
                 }
                 Self::stage_solve(ui, gh, nd, &self.m_n, &mut self.tmp, &self.dynamics);
             }
             // New state and embedded error estimate; the estimate is filtered through the
             // stage matrix (Shampine) so stiff, strongly damped fin modes do not dominate it.
-            for i in 0..n {
-                let mut yn = self.y[i];
-                let mut e = 0.0;
-                for j in 0..self.tab.stages {
-                    yn += self.tab.m[j] * self.u[j][i];
-                    e += self.tab.e[j] * self.u[j][i];
-                }
-                self.y2[i] = yn;
-                self.w[i] = e;
+            self.y2.copy_from_slice(&self.y);
+            self.w.fill(0.0);
+            for j in 0..self.tab.stages {
+                axpy(self.tab.m[j], &self.u[j], &mut self.y2);
+                axpy(self.tab.e[j], &self.u[j], &mut self.w);
             }
             Self::stage_solve(
                 &mut self.w,
@@ -667,6 +662,14 @@ impl Tableau {
     }
 }
 
+/// `y += a x`.
+#[inline]
+fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += a * xi;
+    }
+}
+
 fn check_opt(
     field: &'static str,
     value: f64,
@@ -702,5 +705,8 @@ impl Gait for Box<dyn Gait> {
     }
     fn period(&self) -> f64 {
         (**self).period()
+    }
+    fn evaluate(&self, t: f64, s: &[f64], out: &mut [JointCommand], d: &mut [f64]) {
+        (**self).evaluate(t, s, out, d)
     }
 }

@@ -16,7 +16,7 @@ pub enum StudyError {
     #[error("simulation failed: {0}")]
     Sim(#[from] SimError),
     /// The run was too short for any metric.
-    #[error("duration_s = {duration} is shorter than one beat period ({period} s); metrics need at least two periods")]
+    #[error("duration_s = {duration} is out of range: metrics need at least two beat periods (duration_s ≥ {min} s at this frequency)", min = 2.0 * period)]
     TooShort {
         /// Duration, s.
         duration: f64,

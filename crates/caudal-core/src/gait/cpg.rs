@@ -131,21 +131,18 @@ impl Gait for Cpg {
             s[5 * i..5 * i + 5].copy_from_slice(&[self.initial_phase[i], a, 0.0, b, 0.0]);
         }
     }
-    fn derivative(&self, _t: f64, s: &[f64], d: &mut [f64]) {
-        let n = self.n();
-        let mut rate = [0.0; MAX_OSCILLATORS];
-        self.phase_rates(s, &mut rate[..n], None);
-        let (l1, l2) = (self.p.lambda_amplitude, self.p.lambda_bias);
-        for i in 0..n {
-            let (a, ad, b, bd) = (s[5 * i + 1], s[5 * i + 2], s[5 * i + 3], s[5 * i + 4]);
-            d[5 * i] = rate[i];
-            d[5 * i + 1] = ad;
-            d[5 * i + 2] = l1 * (l1 / 4.0 * (self.p.amplitude[i] - a) - ad);
-            d[5 * i + 3] = bd;
-            d[5 * i + 4] = l2 * (l2 / 4.0 * (self.p.bias[i] - b) - bd);
-        }
+    fn derivative(&self, t: f64, s: &[f64], d: &mut [f64]) {
+        let mut out = [JointCommand::default(); MAX_OSCILLATORS];
+        self.evaluate(t, s, &mut out[..self.n()], d);
     }
-    fn commands(&self, _t: f64, s: &[f64], out: &mut [JointCommand]) {
+    fn commands(&self, t: f64, s: &[f64], out: &mut [JointCommand]) {
+        let mut d = [0.0; 5 * MAX_OSCILLATORS];
+        self.evaluate(t, s, out, &mut d[..5 * self.n()]);
+    }
+    fn period(&self) -> f64 {
+        1.0 / self.p.frequency
+    }
+    fn evaluate(&self, _t: f64, s: &[f64], out: &mut [JointCommand], d: &mut [f64]) {
         let n = self.n();
         let mut rate = [0.0; MAX_OSCILLATORS];
         let mut rate_d = [0.0; MAX_OSCILLATORS];
@@ -161,6 +158,7 @@ impl Gait for Cpg {
             );
             let add = l1 * (l1 / 4.0 * (self.p.amplitude[i] - a) - ad);
             let bdd = l2 * (l2 / 4.0 * (self.p.bias[i] - b) - bd);
+            d[5 * i..5 * i + 5].copy_from_slice(&[rate[i], ad, add, bd, bdd]);
             let (sg, cg) = g.sin_cos();
             let (gd, gdd) = (rate[i], rate_d[i]);
             out[i] = JointCommand {
@@ -169,8 +167,5 @@ impl Gait for Cpg {
                 accel: bdd + add * sg + 2.0 * ad * cg * gd - a * sg * gd * gd + a * cg * gdd,
             };
         }
-    }
-    fn period(&self) -> f64 {
-        1.0 / self.p.frequency
     }
 }

@@ -23,4 +23,9 @@ pub trait Gait: Send + Sync {
     fn commands(&self, t: f64, state: &[f64], out: &mut [JointCommand]);
     /// Beat period, s (used for cycle averages).
     fn period(&self) -> f64;
+    /// Commands and state derivative together (gaits may share work between them).
+    fn evaluate(&self, t: f64, state: &[f64], out: &mut [JointCommand], d: &mut [f64]) {
+        self.commands(t, state, out);
+        self.derivative(t, state, d);
+    }
 }
