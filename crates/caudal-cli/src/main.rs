@@ -1,6 +1,7 @@
 //! The `caudal` command. Each subcommand is a thin call into the library crates: parsing
 //! arguments, printing tables or JSON, writing files. No physics lives here.
 
+mod gait;
 mod simulate;
 mod validate;
 
@@ -21,6 +22,8 @@ enum Command {
     Simulate(simulate::Args),
     /// Compare caudal with the thesis's results for one of its robots.
     Validate(validate::Args),
+    /// Run the CPG (eq. 3.1) on its own and show its joint signals (Fig. 3.3).
+    Gait(gait::Args),
 }
 
 /// An error the user can fix (bad file, bad option): exit code 2.
@@ -46,6 +49,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Simulate(a) => simulate::run(a),
         Command::Validate(a) => validate::run(a),
+        Command::Gait(a) => gait::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
