@@ -262,3 +262,83 @@ fn cpg_locks_to_commanded_lags_from_random_phases() {
         }
     }
 }
+
+fn run_with(
+    file: &RobotFile,
+    g: GaitSpec,
+    thrust: bool,
+    current: Option<f64>,
+    opt: &SimOptions,
+) -> (Summary, caudal_core::Trajectory) {
+    let m = build(
+        file,
+        &BuildOptions {
+            gait: g,
+            thrust_test: thrust,
+            current_m_s: current,
+            joint_model: None,
+        },
+    )
+    .expect("builds");
+    let inp = MetricInputs {
+        mass: m.mass,
+        gravity: m.gravity,
+        body_length: m.body_length,
+        clamped: thrust,
+    };
+    let mut sim = Simulator::new(m.dynamics, m.gait, m.actuators).expect("sim");
+    let tr = sim.run(&m.q0, &m.v0, opt).expect("runs");
+    (summarize(&tr, &inp).expect("summary"), tr)
+}
+
+/// Mean velocity over the summary window (vector), m/s.
+fn window_velocity(s: &Summary, tr: &caudal_core::Trajectory) -> [f64; 2] {
+    let k0 =
+        tr.t.iter()
+            .position(|&t| (t - s.window.0).abs() < 1e-9)
+            .expect("window start");
+    let k1 =
+        tr.t.iter()
+            .position(|&t| (t - s.window.1).abs() < 1e-9)
+            .expect("window end");
+    let d = s.window.1 - s.window.0;
+    [(tr.x[k1] - tr.x[k0]) / d, (tr.y[k1] - tr.y[k0]) / d]
+}
+
+#[test]
+fn uniform_current_is_galilean() {
+    // Drag and added mass see only velocities relative to the water, so in steady swimming
+    // the velocity through the water does not depend on the current.
+    let f = robot(3);
+    let g = gait(30.0, 2.0, 30.0, 0.0);
+    let opt = opts(20.0, 1e-4);
+    let (s0, t0) = run_with(&f, g.clone(), false, Some(0.0), &opt);
+    let v0 = window_velocity(&s0, &t0);
+    for c in [-0.1, 0.15] {
+        let (s1, t1) = run_with(&f, g.clone(), false, Some(c), &opt);
+        let v1 = window_velocity(&s1, &t1);
+        let through_water = ((v1[0] - c).powi(2) + v1[1].powi(2)).sqrt();
+        let u0 = (v0[0].powi(2) + v0[1].powi(2)).sqrt();
+        assert!(
+            (through_water - u0).abs() < 2e-3 * u0,
+            "current {c}: {through_water} through the water vs {u0} in still water"
+        );
+    }
+}
+
+#[test]
+fn rig_force_averages_to_zero_in_vacuum_and_thrust_is_positive_in_water() {
+    // In vacuum the clamp only balances the tail's periodic momentum: no mean force.
+    let mut vac = robot(3);
+    vac.fluid.density_kg_m3 = 0.0;
+    let opt = opts(6.0, 1e-6);
+    let (sv, _) = run_with(&vac, gait(30.0, 2.0, 30.0, 0.0), true, None, &opt);
+    let (sw, _) = run_with(&robot(3), gait(30.0, 2.0, 30.0, 0.0), true, None, &opt);
+    let tv = sv.thrust.expect("thrust in rig mode");
+    let tw = sw.thrust.expect("thrust in rig mode");
+    assert!(tw > 0.5, "water thrust {tw} N");
+    assert!(tv.abs() < 1e-4 * tw, "vacuum mean rig force {tv} N");
+    // Zero amplitude: no thrust at all.
+    let (s0, _) = run_with(&robot(3), gait(0.0, 2.0, 30.0, 0.0), true, None, &opt);
+    assert!(s0.thrust.expect("thrust").abs() < 1e-12);
+}
