@@ -2,6 +2,8 @@
 //! arguments, printing tables or JSON, writing files. No physics lives here.
 
 mod gait;
+mod identify;
+mod plot;
 mod simulate;
 mod validate;
 
@@ -24,6 +26,10 @@ enum Command {
     Validate(validate::Args),
     /// Run the CPG (eq. 3.1) on its own and show its joint signals (Fig. 3.3).
     Gait(gait::Args),
+    /// Heat maps and line plots from a results file of `caudal sweep`.
+    Plot(plot::Args),
+    /// Fit hydrodynamic coefficients to measured time series (eqs. 3.22, 3.23).
+    Identify(identify::Args),
 }
 
 /// An error the user can fix (bad file, bad option): exit code 2.
@@ -50,6 +56,8 @@ fn main() -> ExitCode {
         Command::Simulate(a) => simulate::run(a),
         Command::Validate(a) => validate::run(a),
         Command::Gait(a) => gait::run(a),
+        Command::Plot(a) => plot::run(a),
+        Command::Identify(a) => identify::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
