@@ -6,6 +6,8 @@
 //! not depend on the thread count.
 
 pub mod case;
+pub mod identify;
+pub mod study;
 pub mod tadpole;
 
 pub use case::{run_case, Case, CaseOutput, StudyError};

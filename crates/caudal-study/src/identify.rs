@@ -1,0 +1,1 @@
+//! Identification of hydrodynamic coefficients (being written).
