@@ -5,6 +5,7 @@ mod gait;
 mod identify;
 mod plot;
 mod simulate;
+mod sweep;
 mod validate;
 
 use clap::{Parser, Subcommand};
@@ -26,6 +27,10 @@ enum Command {
     Validate(validate::Args),
     /// Run the CPG (eq. 3.1) on its own and show its joint signals (Fig. 3.3).
     Gait(gait::Args),
+    /// Run a study file's grid in parallel (resumable with --out).
+    Sweep(sweep::SweepArgs),
+    /// Maximise the index of eq. (3.25) or (4.47) over a study's box; Pareto front.
+    Optimize(sweep::OptimizeArgs),
     /// Heat maps and line plots from a results file of `caudal sweep`.
     Plot(plot::Args),
     /// Fit hydrodynamic coefficients to measured time series (eqs. 3.22, 3.23).
@@ -57,6 +62,8 @@ fn main() -> ExitCode {
         Command::Validate(a) => validate::run(a),
         Command::Gait(a) => gait::run(a),
         Command::Plot(a) => plot::run(a),
+        Command::Sweep(a) => sweep::run_sweep(a),
+        Command::Optimize(a) => sweep::run_optimize(a),
         Command::Identify(a) => identify::run(a),
     };
     match result {
@@ -77,7 +84,7 @@ pub fn classify(e: caudal_study::StudyError) -> anyhow::Error {
     use caudal_study::StudyError;
     match e {
         StudyError::Robot(r) => UserError(r.to_string()).into(),
-        StudyError::TooShort { .. } => UserError(e.to_string()).into(),
+        StudyError::TooShort { .. } | StudyError::Optimizer(_) => UserError(e.to_string()).into(),
         other => anyhow::Error::new(other),
     }
 }

@@ -15,6 +15,9 @@ pub enum StudyError {
     /// The simulation failed.
     #[error("simulation failed: {0}")]
     Sim(#[from] SimError),
+    /// The optimiser could not be set up or failed.
+    #[error("optimiser: {0}")]
+    Optimizer(String),
     /// The run was too short for any metric.
     #[error("duration_s = {duration} is out of range: metrics need at least two beat periods (duration_s ≥ {min} s at this frequency)", min = 2.0 * period)]
     TooShort {

@@ -7,6 +7,7 @@
 
 pub mod case;
 pub mod identify;
+pub mod optimize;
 pub mod study;
 pub mod tadpole;
 

@@ -1,1 +1,679 @@
-//! Study files and sweeps (being written).
+//! Study files and sweeps.
+//!
+//! A study names a robot file, fixed overrides and a grid of parameters. Every parameter is a
+//! dotted path into the robot file (`fin.length_m`, `tail.drag_coefficient`, `gait.bias_deg`)
+//! or one of the aliases `amplitude_deg`, `frequency_hz`, `phase_lag_deg`, `bias_deg`
+//! (`gait.*`), `current_m_s` (`fluid.current_m_s`) and `duration_s` (`simulation.duration_s`),
+//! plus two derived keys: `fin.area_m2` (keeps the fin's area: `L2 = 2S/L − L1`, Sec. 3.6) and
+//! `undulating_joints` (rebuilds the tail with that many undulating joints at the same tail
+//! length, Sec. 3.5). Case `k` is a pure function of the study and `k` (row-major over the
+//! parameters, the first slowest), so sweeps are deterministic, resumable and shardable.
+//!
+//! ```toml
+//! robot = "../robots/tadpole-n3.toml"
+//! [set]
+//! duration_s = 20.0
+//! [[parameter]]
+//! name = "frequency_hz"
+//! values = [1.1, 1.4, 1.7, 2.0]
+//! [[parameter]]
+//! name = "amplitude_deg"
+//! range = [20.0, 40.0, 5.0]   # start, stop (inclusive), step
+//! ```
+
+use crate::case::{run_case, Case, StudyError};
+use caudal_robots::RobotFile;
+use rayon::prelude::*;
+use serde::Deserialize;
+use std::collections::{BTreeMap, HashSet};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// A study file.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct StudySpec {
+    /// Name.
+    #[serde(default)]
+    pub name: String,
+    /// Free text.
+    #[serde(default)]
+    pub description: String,
+    /// Robot file, relative to the study file.
+    pub robot: PathBuf,
+    /// Fixed overrides applied to every case.
+    #[serde(default)]
+    pub set: BTreeMap<String, f64>,
+    /// Swept parameters.
+    #[serde(default)]
+    pub parameter: Vec<ParameterSpec>,
+    /// Optimisation settings (`caudal optimize`).
+    #[serde(default)]
+    pub optimize: Option<OptimizeSpec>,
+}
+
+/// One swept parameter: explicit values or an inclusive range with a step.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ParameterSpec {
+    /// Parameter key.
+    pub name: String,
+    /// Explicit values.
+    #[serde(default)]
+    pub values: Option<Vec<f64>>,
+    /// `[start, stop, step]`, stop included.
+    #[serde(default)]
+    pub range: Option<[f64; 3]>,
+}
+
+/// Which performance index to maximise.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum IndexKind {
+    /// δ = c1 v/v_max + c2 P_min/P (eq. 3.25).
+    #[default]
+    SpeedPower,
+    /// δ = c1 v/v_max + c2 CoT_min/CoT (eq. 4.47).
+    SpeedCot,
+}
+
+/// Settings of `caudal optimize`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct OptimizeSpec {
+    /// Index.
+    #[serde(default)]
+    pub index: IndexKind,
+    /// Weight of speed.
+    pub c1: f64,
+    /// Weight of power (or CoT).
+    pub c2: f64,
+    /// Refine the grid optimum with Nelder–Mead over the `range` parameters.
+    #[serde(default = "yes")]
+    pub refine: bool,
+    /// Nelder–Mead iteration limit.
+    #[serde(default = "default_iters")]
+    pub max_iterations: u64,
+}
+
+fn yes() -> bool {
+    true
+}
+fn default_iters() -> u64 {
+    60
+}
+
+/// A loaded study.
+#[derive(Clone, Debug)]
+pub struct Study {
+    /// The file's contents.
+    pub spec: StudySpec,
+    /// Path of the robot file.
+    pub robot_path: PathBuf,
+    robot: toml::Table,
+    /// Parameter names and their values.
+    pub params: Vec<(String, Vec<f64>)>,
+}
+
+/// Metric columns of a results file, in order.
+pub const METRICS: [&str; 18] = [
+    "speed_m_s",
+    "speed_bl_s",
+    "mean_power_w",
+    "electrical_power_w",
+    "cot",
+    "cot_j_per_m_kg",
+    "cot_electrical",
+    "cot_electrical_j_per_m_kg",
+    "stride_length_m",
+    "stride_length_bl",
+    "yaw_rate_deg_s",
+    "turning_radius_m",
+    "fin_tip_amplitude_m",
+    "thrust_n",
+    "steady",
+    "cycles_averaged",
+    "mass_kg",
+    "body_length_m",
+];
+
+/// One finished case.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    /// Case index.
+    pub case: usize,
+    /// Parameter values.
+    pub values: Vec<f64>,
+    /// Metrics in [`METRICS`] order (NaN where undefined or failed).
+    pub metrics: Vec<f64>,
+    /// Wall time, s.
+    pub wall_time_s: f64,
+    /// Error text if the case could not run.
+    pub error: Option<String>,
+}
+
+impl Row {
+    /// A metric by name.
+    pub fn metric(&self, name: &str) -> f64 {
+        METRICS
+            .iter()
+            .position(|m| *m == name)
+            .map_or(f64::NAN, |i| self.metrics[i])
+    }
+}
+
+fn alias(name: &str) -> &str {
+    match name {
+        "amplitude_deg" | "frequency_hz" | "phase_lag_deg" | "bias_deg" => match name {
+            "amplitude_deg" => "gait.amplitude_deg",
+            "frequency_hz" => "gait.frequency_hz",
+            "phase_lag_deg" => "gait.phase_lag_deg",
+            _ => "gait.bias_deg",
+        },
+        "current_m_s" => "fluid.current_m_s",
+        "duration_s" => "simulation.duration_s",
+        other => other,
+    }
+}
+
+fn bad(field: &str, msg: impl Into<String>) -> StudyError {
+    StudyError::Robot(caudal_robots::RobotError::Field {
+        field: field.into(),
+        value: String::new(),
+        allowed: msg.into(),
+    })
+}
+
+/// Set a dotted path in a TOML table; integers keep integer type.
+fn set_path(t: &mut toml::Table, path: &str, v: f64) -> Result<(), StudyError> {
+    let mut parts = path.split('.').peekable();
+    let mut cur = t;
+    while let Some(p) = parts.next() {
+        if parts.peek().is_none() {
+            let is_int = matches!(cur.get(p), Some(toml::Value::Integer(_)));
+            let val = if is_int {
+                if v.fract() != 0.0 {
+                    return Err(bad(path, "an integer"));
+                }
+                toml::Value::Integer(v as i64)
+            } else {
+                toml::Value::Float(v)
+            };
+            cur.insert(p.to_string(), val);
+            return Ok(());
+        }
+        let next = cur
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        cur = match next {
+            toml::Value::Table(t) => t,
+            _ => return Err(bad(path, format!("'{p}' is not a table in the robot file"))),
+        };
+    }
+    Ok(())
+}
+
+impl Study {
+    /// Read and check a study file.
+    pub fn load(path: &Path) -> Result<Self, StudyError> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            StudyError::Robot(caudal_robots::RobotError::Read {
+                path: path.to_path_buf(),
+                source: e,
+            })
+        })?;
+        let spec: StudySpec = toml::from_str(&text).map_err(|e| {
+            StudyError::Robot(caudal_robots::RobotError::Parse {
+                path: path.to_path_buf(),
+                message: e.to_string().trim_end().replace('\n', " "),
+            })
+        })?;
+        let robot_path = path.parent().unwrap_or(Path::new(".")).join(&spec.robot);
+        let rtext = std::fs::read_to_string(&robot_path).map_err(|e| {
+            StudyError::Robot(caudal_robots::RobotError::Read {
+                path: robot_path.clone(),
+                source: e,
+            })
+        })?;
+        let robot: toml::Table = toml::from_str(&rtext).map_err(|e| {
+            StudyError::Robot(caudal_robots::RobotError::Parse {
+                path: robot_path.clone(),
+                message: e.to_string().trim_end().replace('\n', " "),
+            })
+        })?;
+        let mut params = Vec::new();
+        for (i, p) in spec.parameter.iter().enumerate() {
+            let field = format!("parameter[{i}] ({})", p.name);
+            let values = match (&p.values, &p.range) {
+                (Some(v), None) if !v.is_empty() => v.clone(),
+                (None, Some([a, b, s])) => {
+                    if !(s.is_finite() && *s > 0.0 && b >= a) {
+                        return Err(bad(
+                            &field,
+                            "range = [start, stop, step] with step > 0 and stop ≥ start",
+                        ));
+                    }
+                    let n = ((b - a) / s + 1e-9).floor() as usize + 1;
+                    if n > 1_000_000 {
+                        return Err(bad(&field, "at most 1,000,000 values"));
+                    }
+                    (0..n).map(|k| a + k as f64 * s).collect()
+                }
+                _ => {
+                    return Err(bad(
+                        &field,
+                        "exactly one of values = [...] or range = [start, stop, step]",
+                    ))
+                }
+            };
+            if params
+                .iter()
+                .any(|(n, _): &(String, Vec<f64>)| n == &p.name)
+            {
+                return Err(bad(&field, "each parameter once"));
+            }
+            params.push((p.name.clone(), values));
+        }
+        if let Some(o) = &spec.optimize {
+            if !(o.c1 >= 0.0 && o.c2 >= 0.0 && (o.c1 + o.c2 - 1.0).abs() < 1e-9) {
+                return Err(bad(
+                    "optimize.c1, optimize.c2",
+                    "c1, c2 in [0, 1] with c1 + c2 = 1",
+                ));
+            }
+        }
+        let s = Self {
+            spec,
+            robot_path,
+            robot,
+            params,
+        };
+        // Fail early on a bad parameter: build the first case.
+        if s.n_cases() > 0 {
+            s.case_robot(0)?;
+        }
+        Ok(s)
+    }
+
+    /// Number of cases.
+    pub fn n_cases(&self) -> usize {
+        self.params.iter().map(|(_, v)| v.len()).product()
+    }
+
+    /// Parameter values of case `k` (row-major, first parameter slowest).
+    pub fn case_values(&self, k: usize) -> Vec<f64> {
+        let mut rem = k;
+        let mut out = vec![0.0; self.params.len()];
+        for (i, (_, v)) in self.params.iter().enumerate().rev() {
+            out[i] = v[rem % v.len()];
+            rem /= v.len();
+        }
+        out
+    }
+
+    /// The robot file with fixed overrides and the given parameter values applied.
+    pub fn robot_with(&self, values: &[(String, f64)]) -> Result<RobotFile, StudyError> {
+        let mut t = self.robot.clone();
+        let mut all: Vec<(String, f64)> =
+            self.spec.set.iter().map(|(k, v)| (k.clone(), *v)).collect();
+        all.extend(values.iter().cloned());
+        let mut area = None;
+        let mut undulating = None;
+        for (k, v) in &all {
+            match k.as_str() {
+                "fin.area_m2" => area = Some(*v),
+                "undulating_joints" => undulating = Some(*v),
+                _ => set_path(&mut t, alias(k), *v)?,
+            }
+        }
+        if let Some(n) = undulating {
+            set_undulating(&mut t, n)?;
+        }
+        let mut file: RobotFile =
+            toml::Value::Table(t)
+                .try_into()
+                .map_err(|e: toml::de::Error| {
+                    StudyError::Robot(caudal_robots::RobotError::Parse {
+                        path: self.robot_path.clone(),
+                        message: format!(
+                            "with the study's parameters: {}",
+                            e.to_string().trim_end().replace('\n', " ")
+                        ),
+                    })
+                })?;
+        if let Some(s) = area {
+            file.fin.trailing_edge_m = 2.0 * s / file.fin.length_m - file.fin.leading_edge_m; // Sec. 3.6
+            if file.fin.trailing_edge_m < 0.0 {
+                return Err(bad(
+                    "fin.area_m2",
+                    format!(
+                        "an area that keeps L2 = 2S/L − L1 ≥ 0 (S ≥ {:.5} m² for L = {} m, L1 = {} m)",
+                        0.5 * file.fin.length_m * file.fin.leading_edge_m,
+                        file.fin.length_m,
+                        file.fin.leading_edge_m
+                    ),
+                ));
+            }
+        }
+        file.validate()?;
+        Ok(file)
+    }
+
+    /// The robot file of case `k`.
+    pub fn case_robot(&self, k: usize) -> Result<RobotFile, StudyError> {
+        let vals = self.case_values(k);
+        let named: Vec<(String, f64)> = self
+            .params
+            .iter()
+            .map(|(n, _)| n.clone())
+            .zip(vals)
+            .collect();
+        self.robot_with(&named)
+    }
+
+    /// Run one parameter set into a row (errors become rows with NaN metrics).
+    pub fn run_values(&self, case: usize, named: &[(String, f64)]) -> Row {
+        let t0 = Instant::now();
+        let values = named.iter().map(|(_, v)| *v).collect();
+        let res = self.robot_with(named).and_then(|file| {
+            let c = Case::with_gait(file.gait.clone());
+            run_case(&file, &c)
+        });
+        let wall_time_s = t0.elapsed().as_secs_f64();
+        match res {
+            Ok(out) => {
+                let s = &out.summary;
+                let o = |x: Option<f64>| x.unwrap_or(f64::NAN);
+                Row {
+                    case,
+                    values,
+                    metrics: vec![
+                        s.speed,
+                        s.speed_bl_s,
+                        s.mean_power,
+                        s.electrical_power,
+                        o(s.cot),
+                        o(s.cot_specific),
+                        o(s.cot_electrical),
+                        o(s.cot_electrical_specific),
+                        s.stride_length,
+                        s.stride_length_bl,
+                        s.yaw_rate.to_degrees(),
+                        o(s.turning_radius),
+                        s.fin_tip_amplitude,
+                        o(s.thrust),
+                        if s.steady { 1.0 } else { 0.0 },
+                        s.cycles_averaged as f64,
+                        out.mass,
+                        out.body_length,
+                    ],
+                    wall_time_s,
+                    error: None,
+                }
+            }
+            Err(e) => Row {
+                case,
+                values,
+                metrics: vec![f64::NAN; METRICS.len()],
+                wall_time_s,
+                error: Some(e.to_string()),
+            },
+        }
+    }
+
+    /// Run case `k`.
+    pub fn run(&self, k: usize) -> Row {
+        let vals = self.case_values(k);
+        let named: Vec<(String, f64)> = self
+            .params
+            .iter()
+            .map(|(n, _)| n.clone())
+            .zip(vals)
+            .collect();
+        self.run_values(k, &named)
+    }
+
+    /// Header of the results file.
+    pub fn header(&self) -> Vec<String> {
+        let mut h = vec!["case".to_string()];
+        h.extend(self.params.iter().map(|(n, _)| n.clone()));
+        h.extend(METRICS.iter().map(|m| m.to_string()));
+        h.push("wall_time_s".into());
+        h.push("error".into());
+        h
+    }
+}
+
+/// Rebuild the links with `n` undulating joints, keeping the tail length from the first
+/// undulating joint to the fin tip (Sec. 3.5, "subject to the same tail length").
+fn set_undulating(t: &mut toml::Table, n: f64) -> Result<(), StudyError> {
+    if !(n >= 1.0 && n <= 20.0 && n.fract() == 0.0) {
+        return Err(bad("undulating_joints", "an integer from 1 to 20"));
+    }
+    let n = n as usize;
+    let links = match t.get("links") {
+        Some(toml::Value::Array(a)) => a.clone(),
+        _ => return Err(bad("undulating_joints", "a robot file with [[links]]")),
+    };
+    let role = |l: &toml::Value| {
+        l.get("role")
+            .and_then(|r| r.as_str())
+            .unwrap_or("")
+            .to_string()
+    };
+    let len = |l: &toml::Value| l.get("length_m").and_then(|r| r.as_float()).unwrap_or(0.0);
+    let bias: Vec<toml::Value> = links
+        .iter()
+        .filter(|l| role(l) == "bias")
+        .cloned()
+        .collect();
+    let und: Vec<toml::Value> = links
+        .iter()
+        .filter(|l| role(l) == "undulate")
+        .cloned()
+        .collect();
+    if und.is_empty() {
+        return Err(bad(
+            "undulating_joints",
+            "a robot file with at least one undulating link",
+        ));
+    }
+    let old_len: f64 = und.iter().map(len).sum();
+    let last = und[und.len() - 1].clone();
+    let mid = und[0].clone();
+    let mut new: Vec<toml::Value> = bias;
+    for _ in 0..n - 1 {
+        new.push(mid.clone());
+    }
+    new.push(last.clone());
+    let new_len = len(&mid) * (n - 1) as f64 + len(&last);
+    let fin_len = t
+        .get("fin")
+        .and_then(|f| f.get("length_m"))
+        .and_then(|v| v.as_float())
+        .ok_or_else(|| bad("undulating_joints", "a robot file with fin.length_m"))?;
+    let fin_new = old_len + fin_len - new_len;
+    if fin_new <= 0.0 {
+        return Err(bad(
+            "undulating_joints",
+            format!(
+                "at most a tail as long as the current one ({:.3} m)",
+                old_len + fin_len
+            ),
+        ));
+    }
+    t.insert("links".into(), toml::Value::Array(new));
+    set_path(t, "fin.length_m", fin_new)
+}
+
+fn fmt(v: f64) -> String {
+    format!("{v}")
+}
+
+fn csv_line(row: &Row) -> String {
+    let mut s = row.case.to_string();
+    for v in row.values.iter().chain(&row.metrics) {
+        s.push(',');
+        s.push_str(&fmt(*v));
+    }
+    s.push(',');
+    s.push_str(&fmt(row.wall_time_s));
+    s.push(',');
+    if let Some(e) = &row.error {
+        s.push('"');
+        s.push_str(&e.replace('"', "'").replace('\n', " "));
+        s.push('"');
+    }
+    s.push('\n');
+    s
+}
+
+fn parse_line(line: &str, width: usize) -> Option<Row> {
+    // The error column is last and may contain commas: split the numeric part first.
+    let mut parts = line.splitn(width, ',');
+    let case: usize = parts.next()?.parse().ok()?;
+    let mut nums = Vec::with_capacity(width - 2);
+    for _ in 0..width - 2 {
+        nums.push(parts.next()?.parse::<f64>().ok()?);
+    }
+    let err = parts.next()?;
+    let nm = METRICS.len();
+    let np = nums.len() - nm - 1;
+    Some(Row {
+        case,
+        values: nums[..np].to_vec(),
+        metrics: nums[np..np + nm].to_vec(),
+        wall_time_s: nums[np + nm],
+        error: if err.is_empty() {
+            None
+        } else {
+            Some(err.trim_matches('"').to_string())
+        },
+    })
+}
+
+/// Read the finished rows of a results file; a torn last line (a killed run) is cut off.
+pub fn read_results(path: &Path, header: &[String]) -> Result<Vec<Row>, StudyError> {
+    let io = |e: std::io::Error| {
+        bad(
+            &path.display().to_string(),
+            format!("a readable results file ({e})"),
+        )
+    };
+    let bytes = std::fs::read(path).map_err(io)?;
+    let end = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |p| p + 1);
+    if end < bytes.len() {
+        let f = std::fs::OpenOptions::new()
+            .write(true)
+            .open(path)
+            .map_err(io)?;
+        f.set_len(end as u64).map_err(io)?;
+    }
+    let text = String::from_utf8_lossy(&bytes[..end]);
+    let mut lines = text.lines();
+    let Some(h) = lines.next() else {
+        return Ok(Vec::new());
+    };
+    if h != header.join(",") {
+        return Err(bad(
+            &path.display().to_string(),
+            "a results file of this study (its columns differ: use another --out)",
+        ));
+    }
+    Ok(lines.filter_map(|l| parse_line(l, header.len())).collect())
+}
+
+/// Run the study's cases; with `out`, append each finished row to `out/results.csv` as it
+/// finishes, skip cases already there (resume), and write `out/results.parquet` at the end.
+/// Returns all rows sorted by case.
+pub fn sweep(
+    study: &Study,
+    out: Option<&Path>,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Vec<Row>, StudyError> {
+    let header = study.header();
+    let n = study.n_cases();
+    let mut done: Vec<Row> = Vec::new();
+    let writer = match out {
+        Some(dir) => {
+            let ioe = |e: std::io::Error| {
+                bad(
+                    &dir.display().to_string(),
+                    format!("a writable folder ({e})"),
+                )
+            };
+            std::fs::create_dir_all(dir).map_err(ioe)?;
+            let path = dir.join("results.csv");
+            if path.exists() {
+                done = read_results(&path, &header)?;
+            }
+            let mut f = std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(&path)
+                .map_err(ioe)?;
+            if done.is_empty() && f.metadata().map_err(ioe)?.len() == 0 {
+                f.write_all((header.join(",") + "\n").as_bytes())
+                    .map_err(ioe)?;
+            }
+            Some(Mutex::new(f))
+        }
+        None => None,
+    };
+    let seen: HashSet<usize> = done.iter().map(|r| r.case).collect();
+    done.retain({
+        let mut s = HashSet::new();
+        move |r| s.insert(r.case)
+    });
+    let todo: Vec<usize> = (0..n).filter(|k| !seen.contains(k)).collect();
+    let count = std::sync::atomic::AtomicUsize::new(done.len());
+    progress(done.len(), n);
+    let write_err = Mutex::new(None);
+    let new_rows: Vec<Row> = todo
+        .par_iter()
+        .map(|&k| {
+            let row = study.run(k);
+            if let Some(w) = &writer {
+                if let Ok(mut f) = w.lock() {
+                    if let Err(e) = f
+                        .write_all(csv_line(&row).as_bytes())
+                        .and_then(|_| f.flush())
+                    {
+                        if let Ok(mut we) = write_err.lock() {
+                            *we = Some(e.to_string());
+                        }
+                    }
+                }
+            }
+            let c = count.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            progress(c, n);
+            row
+        })
+        .collect();
+    if let Ok(Some(e)) = write_err.into_inner() {
+        return Err(bad("results.csv", format!("writable ({e})")));
+    }
+    done.extend(new_rows);
+    done.sort_by_key(|r| r.case);
+    if let Some(dir) = out {
+        write_parquet(&dir.join("results.parquet"), study, &done)?;
+    }
+    Ok(done)
+}
+
+/// Write rows as a numeric Parquet table (the `error` column is left out).
+pub fn write_parquet(path: &Path, study: &Study, rows: &[Row]) -> Result<(), StudyError> {
+    let mut t = caudal_io::Table::new();
+    t.push("case", rows.iter().map(|r| r.case as f64).collect());
+    for (i, (name, _)) in study.params.iter().enumerate() {
+        t.push(name.clone(), rows.iter().map(|r| r.values[i]).collect());
+    }
+    for (i, m) in METRICS.iter().enumerate() {
+        t.push(*m, rows.iter().map(|r| r.metrics[i]).collect());
+    }
+    t.push("wall_time_s", rows.iter().map(|r| r.wall_time_s).collect());
+    caudal_io::write_parquet(path, &t)
+        .map_err(|e| bad(&path.display().to_string(), format!("writable ({e})")))
+}

@@ -1,0 +1,222 @@
+//! `caudal sweep` and `caudal optimize`: run a study file's grid in parallel, with a progress
+//! bar, appending each finished case to `results.csv` (resumable) and writing the columnar twin.
+
+use crate::{classify, UserError};
+use anyhow::Result;
+use caudal_study::optimize::optimize;
+use caudal_study::study::{sweep, Study, METRICS};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::{json, Map, Value};
+use std::path::PathBuf;
+
+/// Options of `caudal sweep`.
+#[derive(clap::Args)]
+pub struct SweepArgs {
+    /// Study file (TOML).
+    study: PathBuf,
+    /// Folder for results.csv and results.parquet; an existing results.csv is resumed.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Print the rows as a JSON list.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Options of `caudal optimize`.
+#[derive(clap::Args)]
+pub struct OptimizeArgs {
+    /// Study file with an [optimize] table.
+    study: PathBuf,
+    /// Folder for the grid's results (resumable) and pareto.csv.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+}
+
+fn bar(n: usize) -> ProgressBar {
+    let b = ProgressBar::new(n as u64);
+    b.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} cases, {per_sec}, eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    b
+}
+
+fn load(p: &std::path::Path) -> Result<Study> {
+    Study::load(p).map_err(classify)
+}
+
+/// Run `caudal sweep`.
+pub fn run_sweep(a: SweepArgs) -> Result<()> {
+    let study = load(&a.study)?;
+    let n = study.n_cases();
+    let pb = bar(n);
+    let progress = |done: usize, _n: usize| pb.set_position(done as u64);
+    let rows = sweep(&study, a.out.as_deref(), &progress).map_err(classify)?;
+    pb.finish_and_clear();
+    let failed = rows.iter().filter(|r| r.error.is_some()).count();
+    if a.json {
+        let list: Vec<Value> = rows
+            .iter()
+            .map(|r| {
+                let mut m = Map::new();
+                m.insert("case".into(), json!(r.case));
+                for ((name, _), v) in study.params.iter().zip(&r.values) {
+                    m.insert(name.clone(), num(*v));
+                }
+                for (k, v) in METRICS.iter().zip(&r.metrics) {
+                    m.insert((*k).into(), num(*v));
+                }
+                m.insert("wall_time_s".into(), json!(r.wall_time_s));
+                m.insert("error".into(), json!(r.error));
+                Value::Object(m)
+            })
+            .collect();
+        println!("{}", serde_json::to_string_pretty(&list)?);
+    } else {
+        println!(
+            "{}: {} cases, {} failed",
+            study.spec.name,
+            rows.len(),
+            failed
+        );
+        if let Some(best) = rows
+            .iter()
+            .filter(|r| r.metric("speed_m_s").is_finite())
+            .max_by(|a, b| a.metric("speed_m_s").total_cmp(&b.metric("speed_m_s")))
+        {
+            let at: Vec<String> = study
+                .params
+                .iter()
+                .zip(&best.values)
+                .map(|((n, _), v)| format!("{n} = {v}"))
+                .collect();
+            println!(
+                "fastest: {:.4} m/s at {}",
+                best.metric("speed_m_s"),
+                at.join(", ")
+            );
+        }
+        if let Some(dir) = &a.out {
+            println!(
+                "results in {}/: results.csv, results.parquet",
+                dir.display()
+            );
+        }
+    }
+    if failed > 0 && failed == rows.len() {
+        let first = rows
+            .iter()
+            .find_map(|r| r.error.clone())
+            .unwrap_or_default();
+        return Err(UserError(format!("every case failed; the first: {first}")).into());
+    }
+    Ok(())
+}
+
+fn num(v: f64) -> Value {
+    if v.is_finite() {
+        json!(v)
+    } else {
+        Value::Null
+    }
+}
+
+/// Run `caudal optimize`.
+pub fn run_optimize(a: OptimizeArgs) -> Result<()> {
+    let study = load(&a.study)?;
+    if study.spec.optimize.is_none() {
+        return Err(UserError(format!(
+            "{}: no [optimize] table (index, c1, c2)",
+            a.study.display()
+        ))
+        .into());
+    }
+    let pb = bar(study.n_cases());
+    let progress = |done: usize, _n: usize| pb.set_position(done as u64);
+    let o = optimize(&study, a.out.as_deref(), &progress).map_err(classify)?;
+    pb.finish_and_clear();
+    let to_map = |v: &[(String, f64)]| {
+        let mut m = Map::new();
+        for (k, x) in v {
+            m.insert(k.clone(), num(*x));
+        }
+        Value::Object(m)
+    };
+    let pareto: Vec<Value> = o
+        .pareto
+        .iter()
+        .map(|r| {
+            let mut m = Map::new();
+            for ((n, _), v) in study.params.iter().zip(&r.values) {
+                m.insert(n.clone(), num(*v));
+            }
+            m.insert("speed_m_s".into(), num(r.metric("speed_m_s")));
+            m.insert("mean_power_w".into(), num(r.metric("mean_power_w")));
+            Value::Object(m)
+        })
+        .collect();
+    if let Some(dir) = &a.out {
+        let mut t = caudal_io::Table::new();
+        for (i, (n, _)) in study.params.iter().enumerate() {
+            t.push(n.clone(), o.pareto.iter().map(|r| r.values[i]).collect());
+        }
+        t.push(
+            "speed_m_s",
+            o.pareto.iter().map(|r| r.metric("speed_m_s")).collect(),
+        );
+        t.push(
+            "mean_power_w",
+            o.pareto.iter().map(|r| r.metric("mean_power_w")).collect(),
+        );
+        caudal_io::write_csv(&dir.join("pareto.csv"), &t)?;
+    }
+    let spec = study
+        .spec
+        .optimize
+        .clone()
+        .unwrap_or_else(|| unreachable!("checked above"));
+    let out = json!({
+        "best": to_map(&o.best),
+        "index": o.index,
+        "speed_m_s": o.speed,
+        "mean_power_w": o.power,
+        "cot": num(o.cot),
+        "grid_best": to_map(&o.grid_best),
+        "grid_index": o.grid_index,
+        "evaluations": o.evaluations,
+        "index_kind": format!("{:?}", spec.index),
+        "c1": spec.c1,
+        "c2": spec.c2,
+        "v_max_m_s": o.norm.0,
+        "p_min": o.norm.1,
+        "pareto": pareto,
+    });
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!(
+            "{}: best index δ = {:.4} ({} simulations)",
+            study.spec.name, o.index, o.evaluations
+        );
+        for (k, v) in &o.best {
+            println!("  {k:<24} {v:.4}");
+        }
+        println!(
+            "  speed {:.4} m/s, mean actuator power {:.3} W",
+            o.speed, o.power
+        );
+        println!(
+            "  grid best: {}",
+            o.grid_best
+                .iter()
+                .map(|(k, v)| format!("{k} = {v}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        println!("  Pareto front (speed vs power): {} points", o.pareto.len());
+    }
+    Ok(())
+}

@@ -1,0 +1,285 @@
+//! Control and design optimisation over a study's box: the weighted index of eq. (3.25)
+//! (speed and actuator power) or eq. (4.47) (speed and CoT), a grid search, a Nelder–Mead
+//! refinement (argmin) of the parameters given as ranges, and the speed/power Pareto front
+//! that a single weighted index hides.
+//!
+//! Normalisation (A09): `v_max` and `P_min` (or `CoT_min`) are taken over the study's whole
+//! grid, and kept fixed during the refinement.
+
+use crate::case::StudyError;
+use crate::study::{sweep, IndexKind, OptimizeSpec, Row, Study};
+use argmin::core::{CostFunction, Executor, State};
+use argmin::solver::neldermead::NelderMead;
+use std::path::Path;
+
+/// Result of an optimisation.
+#[derive(Clone, Debug)]
+pub struct Optimum {
+    /// Best parameter values.
+    pub best: Vec<(String, f64)>,
+    /// Index at the best point.
+    pub index: f64,
+    /// Speed at the best point, m/s.
+    pub speed: f64,
+    /// Mean actuator power at the best point, W.
+    pub power: f64,
+    /// CoT (eq. 3.24) at the best point.
+    pub cot: f64,
+    /// The grid's best.
+    pub grid_best: Vec<(String, f64)>,
+    /// Index at the grid's best.
+    pub grid_index: f64,
+    /// Simulations run (grid plus refinement).
+    pub evaluations: usize,
+    /// Rows on the speed/power Pareto front (fastest for their power), by increasing power.
+    pub pareto: Vec<Row>,
+    /// Normalisation `(v_max, P_min or CoT_min)`.
+    pub norm: (f64, f64),
+    /// All grid rows.
+    pub rows: Vec<Row>,
+}
+
+/// Index of one row given the normalisation.
+pub fn index_of(
+    kind: IndexKind,
+    c1: f64,
+    c2: f64,
+    norm: (f64, f64),
+    speed: f64,
+    power: f64,
+    cot: f64,
+) -> f64 {
+    let e = match kind {
+        IndexKind::SpeedPower => power,
+        IndexKind::SpeedCot => cot,
+    };
+    if !(speed.is_finite() && e.is_finite() && e > 0.0) {
+        return f64::NEG_INFINITY;
+    }
+    c1 * (speed / norm.0).abs() + c2 * (norm.1 / e).abs() // eqs. (3.25), (4.47)
+}
+
+/// Normalisation over rows.
+pub fn normalisation(kind: IndexKind, rows: &[Row]) -> (f64, f64) {
+    let vmax = rows
+        .iter()
+        .map(|r| r.metric("speed_m_s"))
+        .filter(|v| v.is_finite())
+        .fold(0.0, f64::max);
+    let key = match kind {
+        IndexKind::SpeedPower => "mean_power_w",
+        IndexKind::SpeedCot => "cot",
+    };
+    let emin = rows
+        .iter()
+        .map(|r| r.metric(key))
+        .filter(|v| v.is_finite() && *v > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    (vmax, emin)
+}
+
+/// Rows on the Pareto front of (max speed, min power).
+pub fn pareto_front(rows: &[Row]) -> Vec<Row> {
+    let mut ok: Vec<&Row> = rows
+        .iter()
+        .filter(|r| r.metric("speed_m_s").is_finite() && r.metric("mean_power_w").is_finite())
+        .collect();
+    ok.sort_by(|a, b| {
+        a.metric("mean_power_w")
+            .total_cmp(&b.metric("mean_power_w"))
+            .then(b.metric("speed_m_s").total_cmp(&a.metric("speed_m_s")))
+    });
+    let mut front = Vec::new();
+    let mut best = f64::NEG_INFINITY;
+    for r in ok {
+        if r.metric("speed_m_s") > best {
+            best = r.metric("speed_m_s");
+            front.push(r.clone());
+        }
+    }
+    front
+}
+
+struct Problem<'a> {
+    study: &'a Study,
+    fixed: Vec<(String, f64)>,
+    names: Vec<String>,
+    bounds: Vec<(f64, f64)>,
+    spec: OptimizeSpec,
+    norm: (f64, f64),
+    evals: std::sync::atomic::AtomicUsize,
+}
+
+impl Problem<'_> {
+    fn named(&self, p: &[f64]) -> Vec<(String, f64)> {
+        let mut v = self.fixed.clone();
+        for ((n, x), (lo, hi)) in self.names.iter().zip(p).zip(&self.bounds) {
+            v.push((n.clone(), x.clamp(*lo, *hi)));
+        }
+        v
+    }
+    fn eval(&self, p: &[f64]) -> Row {
+        self.evals
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        self.study.run_values(usize::MAX, &self.named(p))
+    }
+}
+
+impl CostFunction for Problem<'_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+    fn cost(&self, p: &Self::Param) -> Result<f64, argmin::core::Error> {
+        let r = self.eval(p);
+        let d = index_of(
+            self.spec.index,
+            self.spec.c1,
+            self.spec.c2,
+            self.norm,
+            r.metric("speed_m_s"),
+            r.metric("mean_power_w"),
+            r.metric("cot"),
+        );
+        // Outside the box costs more the farther out it is.
+        let mut pen = 0.0;
+        for (x, (lo, hi)) in p.iter().zip(&self.bounds) {
+            pen += (lo - x).max(0.0) + (x - hi).max(0.0);
+        }
+        Ok(if d.is_finite() { -d + pen } else { 1e3 + pen })
+    }
+}
+
+/// Grid search over the study (resumable with `out`), then Nelder–Mead over the `range`
+/// parameters from the grid's best.
+pub fn optimize(
+    study: &Study,
+    out: Option<&Path>,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Optimum, StudyError> {
+    let spec = study.spec.optimize.clone().ok_or_else(|| {
+        StudyError::Robot(caudal_robots::RobotError::Field {
+            field: "optimize".into(),
+            value: "missing".into(),
+            allowed: "an [optimize] table with c1 and c2".into(),
+        })
+    })?;
+    let rows = sweep(study, out, progress)?;
+    let norm = normalisation(spec.index, &rows);
+    let idx = |r: &Row| {
+        index_of(
+            spec.index,
+            spec.c1,
+            spec.c2,
+            norm,
+            r.metric("speed_m_s"),
+            r.metric("mean_power_w"),
+            r.metric("cot"),
+        )
+    };
+    let best_row = rows
+        .iter()
+        .max_by(|a, b| idx(a).total_cmp(&idx(b)))
+        .ok_or_else(|| StudyError::Optimizer("the study has no cases".into()))?
+        .clone();
+    let names: Vec<String> = study.params.iter().map(|(n, _)| n.clone()).collect();
+    let grid_best: Vec<(String, f64)> = names
+        .iter()
+        .cloned()
+        .zip(best_row.values.iter().cloned())
+        .collect();
+    let grid_index = idx(&best_row);
+    let mut result = Optimum {
+        best: grid_best.clone(),
+        index: grid_index,
+        speed: best_row.metric("speed_m_s"),
+        power: best_row.metric("mean_power_w"),
+        cot: best_row.metric("cot"),
+        grid_best: grid_best.clone(),
+        grid_index,
+        evaluations: rows.len(),
+        pareto: pareto_front(&rows),
+        norm,
+        rows: rows.clone(),
+    };
+    // Continuous parameters: those given as ranges.
+    let cont: Vec<usize> = study
+        .spec
+        .parameter
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| p.range.is_some())
+        .map(|(i, _)| i)
+        .collect();
+    if spec.refine && !cont.is_empty() {
+        let fixed: Vec<(String, f64)> = (0..names.len())
+            .filter(|i| !cont.contains(i))
+            .map(|i| (names[i].clone(), best_row.values[i]))
+            .collect();
+        let bounds: Vec<(f64, f64)> = cont
+            .iter()
+            .map(|&i| {
+                let r = study.spec.parameter[i].range.unwrap_or([0.0, 0.0, 0.0]);
+                (r[0], r[1])
+            })
+            .collect();
+        let steps: Vec<f64> = cont
+            .iter()
+            .map(|&i| study.spec.parameter[i].range.map_or(1.0, |r| r[2]))
+            .collect();
+        let x0: Vec<f64> = cont.iter().map(|&i| best_row.values[i]).collect();
+        let mut simplex = vec![x0.clone()];
+        for (j, s) in steps.iter().enumerate() {
+            let mut x = x0.clone();
+            // Step inwards from the box edge.
+            x[j] = if x[j] + s <= bounds[j].1 {
+                x[j] + s
+            } else {
+                x[j] - s
+            };
+            simplex.push(x);
+        }
+        let problem = Problem {
+            study,
+            fixed: fixed.clone(),
+            names: cont.iter().map(|&i| names[i].clone()).collect(),
+            bounds: bounds.clone(),
+            spec: spec.clone(),
+            norm,
+            evals: std::sync::atomic::AtomicUsize::new(0),
+        };
+        let tol = 1e-6;
+        let solver = NelderMead::new(simplex)
+            .with_sd_tolerance(tol)
+            .map_err(|e| StudyError::Optimizer(e.to_string()))?;
+        let res = Executor::new(problem, solver)
+            .configure(|s| s.max_iters(spec.max_iterations))
+            .run();
+        if let Ok(res) = res {
+            let prob = res.problem.problem.as_ref();
+            let state = res.state();
+            if let (Some(p), Some(prob)) = (state.get_best_param(), prob) {
+                let r = prob.eval(p);
+                let d = idx(&r);
+                result.evaluations += prob.evals.load(std::sync::atomic::Ordering::Relaxed);
+                if d > result.index {
+                    let named = prob.named(p);
+                    // Keep the study's parameter order.
+                    result.best = names
+                        .iter()
+                        .map(|n| {
+                            let v = named
+                                .iter()
+                                .find(|(m, _)| m == n)
+                                .map_or(f64::NAN, |(_, v)| *v);
+                            (n.clone(), v)
+                        })
+                        .collect();
+                    result.index = d;
+                    result.speed = r.metric("speed_m_s");
+                    result.power = r.metric("mean_power_w");
+                    result.cot = r.metric("cot");
+                }
+            }
+        }
+    }
+    Ok(result)
+}
