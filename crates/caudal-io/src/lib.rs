@@ -5,8 +5,12 @@
 //!   [`write_csv`] / [`write_parquet`] and read back bit-identically with [`read_csv`] /
 //!   [`read_parquet`].
 //! - [`write_json_atomic`], [`write_bytes_atomic`]: other outputs.
-//! - [`plot_panels`], [`plot_snapshots`], [`plot_heatmap`]: SVG figures (time series, body-shape
-//!   filmstrips, parameter sweeps).
+//! - [`Frame`]: a table plus text columns (e.g. the `error` column of a sweep's results), read
+//!   with [`read_frame`] / [`read_csv_frame`] / [`read_parquet_frame`], written with
+//!   [`write_csv_frame`] / [`write_parquet_frame`].
+//! - [`plot_panels`], [`plot_xy`], [`plot_snapshots`], [`plot_heatmap`]: SVG figures (time
+//!   series, metric against a parameter, body-shape filmstrips, parameter sweeps); a path ending
+//!   in `.png` gives a PNG instead ([`svg_to_png`], cargo feature `png`, on by default).
 //!
 //! Every writer is atomic: it writes `<path>.tmp`, syncs it and renames it over `<path>`, so a
 //! reader never sees a half-written file. Parent directories are not created. Every error is an
@@ -22,13 +26,22 @@
 mod atomic;
 mod csv;
 mod error;
+mod frame;
 mod parquet_io;
+mod raster;
 mod svg;
 mod table;
 
 pub use atomic::{tmp_path, write_bytes_atomic, write_json_atomic};
 pub use csv::{read_csv, write_csv};
 pub use error::IoError;
+pub use frame::{
+    read_csv_frame, read_frame, read_parquet_frame, write_csv_frame, write_parquet_frame, Frame,
+    TextColumn,
+};
 pub use parquet_io::{read_parquet, write_parquet, ROW_GROUP_ROWS};
-pub use svg::{colormap, plot_heatmap, plot_panels, plot_snapshots, Panel, Series, Snapshot};
+pub use raster::svg_to_png;
+pub use svg::{
+    colormap, plot_heatmap, plot_panels, plot_snapshots, plot_xy, Panel, Series, Snapshot, XySeries,
+};
 pub use table::{Column, Table};

@@ -1,9 +1,11 @@
-//! Plots as hand-written SVG (no plotting dependency): stacked line panels, body-shape
-//! filmstrips and heat maps.
+//! Plots as hand-written SVG (no plotting dependency): stacked line panels, x–y line plots with
+//! markers, body-shape filmstrips and heat maps.
 //!
 //! The output is plain SVG 1.1 text starting with `<svg`, viewable in any browser. Every
 //! function checks its input, renders to a string and writes the file atomically
-//! (`<path>.tmp`, then rename).
+//! (`<path>.tmp`, then rename). A path ending in `.png` gets the same figure as a PNG image
+//! instead, rasterised at twice the SVG's size by [`crate::svg_to_png`] (cargo feature `png`,
+//! on by default; without it such a path is an [`IoError::InvalidPlot`]).
 //!
 //! Conventions shared by the plots:
 //! - axis ranges come from the finite data; non-finite values are left out (in line plots they
@@ -461,7 +463,7 @@ pub fn plot_panels(
         }
     }
     let svg = render_panels(title, x_label, x, panels);
-    write_bytes_atomic(path, svg.as_bytes())
+    write_plot(path, &svg)
 }
 
 fn render_panels(title: &str, x_label: &str, x: &[f64], panels: &[Panel]) -> String {
@@ -668,7 +670,7 @@ pub fn plot_snapshots(
         ));
     }
     let svg = render_snapshots(title, frames, head_radius_m);
-    write_bytes_atomic(path, svg.as_bytes())
+    write_plot(path, &svg)
 }
 
 fn finite_point(p: &[f64; 2]) -> bool {
@@ -894,7 +896,7 @@ pub fn plot_heatmap(
         ));
     }
     let svg = render_heatmap(title, x_label, x, y_label, y, z, z_label);
-    write_bytes_atomic(path, svg.as_bytes())
+    write_plot(path, &svg)
 }
 
 fn render_heatmap(
@@ -1038,6 +1040,264 @@ fn render_heatmap(
     svg.vtext(bx + bw + 60.0, (top + bottom) / 2.0, 13.0, z_label);
     svg.finish()
 }
+
+// ---------------------------------------------------------------------------------------------
+// Scatter/line plot with its own x values per series
+
+/// One series of [`plot_xy`]: a legend label and (x, y) points, drawn in the given order.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct XySeries {
+    /// The legend label, e.g. `"phase lag 30°"`.
+    pub label: String,
+    /// The x values of the points.
+    pub x: Vec<f64>,
+    /// The y values of the points, as many as `x`.
+    pub y: Vec<f64>,
+}
+
+impl XySeries {
+    /// A series with the given label and points.
+    #[must_use]
+    pub fn new(label: impl Into<String>, x: Vec<f64>, y: Vec<f64>) -> Self {
+        Self {
+            label: label.into(),
+            x,
+            y,
+        }
+    }
+}
+
+const XY_WIDTH: f64 = 900.0;
+const XY_HEIGHT: f64 = 560.0;
+const XY_LEFT: f64 = 90.0;
+const XY_RIGHT: f64 = 20.0;
+const XY_TOP: f64 = 50.0;
+const XY_BOTTOM: f64 = 60.0;
+
+/// Radius in pixels of the point markers of [`plot_xy`].
+const MARKER_RADIUS: f64 = 3.5;
+
+/// A line plot of y against x where each series has its own (possibly non-uniform) x values,
+/// e.g. a metric against a swept parameter, one line per value of another parameter. Each
+/// finite point is marked with a circle (`class="marker"`) and consecutive finite points are
+/// joined (a non-finite point breaks the line); a legend is shown when there are two or more
+/// series. Both axes span the finite points, the y axis widened to nice tick values.
+///
+/// # Errors
+/// [`IoError::InvalidPlot`] if a series' `x` and `y` differ in length, [`IoError::Write`] if
+/// the file cannot be written.
+pub fn plot_xy(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[XySeries],
+) -> Result<(), IoError> {
+    if let Some(s) = series.iter().find(|s| s.x.len() != s.y.len()) {
+        return Err(plot_err(
+            path,
+            format!(
+                "series {:?} has {} x values but {} y values",
+                s.label,
+                s.x.len(),
+                s.y.len()
+            ),
+        ));
+    }
+    write_plot(path, &render_xy(title, x_label, y_label, series))
+}
+
+fn render_xy(title: &str, x_label: &str, y_label: &str, series: &[XySeries]) -> String {
+    let mut svg = Svg::new(XY_WIDTH, XY_HEIGHT, title);
+    svg.text(
+        XY_WIDTH / 2.0,
+        30.0,
+        "middle",
+        18.0,
+        title,
+        "font-weight=\"bold\"",
+    );
+    let finite = |s: &XySeries| {
+        s.x.iter()
+            .zip(&s.y)
+            .filter(|(x, y)| x.is_finite() && y.is_finite())
+            .map(|(x, y)| (*x, *y))
+            .collect::<Vec<_>>()
+    };
+    let points: Vec<(f64, f64)> = series.iter().flat_map(finite).collect();
+    let (xlo, xhi) = widen(finite_range(points.iter().map(|p| p.0)));
+    // A little room so that the end markers are not cut by the frame.
+    let xpad = 0.03 * (xhi - xlo);
+    let (x0, x1) = (xlo - xpad, xhi + xpad);
+    let (ylo, yhi) = widen(finite_range(points.iter().map(|p| p.1)));
+    let ypad = 0.03 * (yhi - ylo);
+    let (y0, y1) = nice_bounds(ylo - ypad, yhi + ypad, 6.0);
+    let (left, right) = (XY_LEFT, XY_WIDTH - XY_RIGHT);
+    let (top, bottom) = (XY_TOP, XY_HEIGHT - XY_BOTTOM);
+    let xs = Scale {
+        d0: x0,
+        d1: x1,
+        p0: left,
+        p1: right,
+    };
+    let ys = Scale {
+        d0: y0,
+        d1: y1,
+        p0: bottom,
+        p1: top,
+    };
+    let grid = "stroke=\"#e5e5e5\" stroke-width=\"1\"";
+    let axis = "stroke=\"black\" stroke-width=\"1\"";
+    let (xticks, xstep) = nice_ticks(x0, x1, 8.0);
+    for &t in &xticks {
+        let p = xs.map(t);
+        svg.line(p, top, p, bottom, grid);
+        svg.line(p, bottom, p, bottom + 5.0, axis);
+        svg.text(p, bottom + 18.0, "middle", 11.0, &tick_label(t, xstep), "");
+    }
+    let (yticks, ystep) = nice_ticks(y0, y1, 6.0);
+    for &t in &yticks {
+        let p = ys.map(t);
+        svg.line(left, p, right, p, grid);
+        svg.line(left - 5.0, p, left, p, axis);
+        svg.text(left - 8.0, p + 4.0, "end", 11.0, &tick_label(t, ystep), "");
+    }
+    svg.rect(
+        left,
+        top,
+        right - left,
+        bottom - top,
+        "fill=\"none\" stroke=\"black\" stroke-width=\"1\"",
+    );
+    svg.text(
+        (left + right) / 2.0,
+        bottom + 42.0,
+        "middle",
+        13.0,
+        x_label,
+        "",
+    );
+    svg.vtext(22.0, (top + bottom) / 2.0, 13.0, y_label);
+
+    for (i, s) in series.iter().enumerate() {
+        let colour = PALETTE[i % PALETTE.len()];
+        svg.raw(&format!(
+            "<g class=\"series\" data-label=\"{}\">",
+            esc(&s.label)
+        ));
+        let px_points: Vec<Option<(f64, f64)>> =
+            s.x.iter()
+                .zip(&s.y)
+                .map(|(&x, &y)| (x.is_finite() && y.is_finite()).then(|| (xs.map(x), ys.map(y))))
+                .collect();
+        svg.broken_line(px_points.iter().copied(), colour, 1.5);
+        for (x, y) in px_points.iter().flatten() {
+            svg.circle(
+                *x,
+                *y,
+                MARKER_RADIUS,
+                &format!(
+                    "class=\"marker\" fill=\"{colour}\" stroke=\"white\" stroke-width=\"0.8\""
+                ),
+            );
+        }
+        svg.raw("</g>");
+    }
+
+    if series.len() > 1 {
+        let size = 11.0;
+        let w = 42.0
+            + series
+                .iter()
+                .map(|s| text_width(&s.label, size))
+                .fold(0.0, f64::max);
+        let h = 8.0 + 16.0 * series.len() as f64;
+        let corners = [
+            (right - w - 8.0, top + 8.0),
+            (left + 8.0, top + 8.0),
+            (right - w - 8.0, bottom - h - 8.0),
+            (left + 8.0, bottom - h - 8.0),
+        ];
+        // Points and samples along the lines, so that the legend avoids both.
+        let samples: Vec<(f64, f64)> = series
+            .iter()
+            .flat_map(|s| {
+                let f = finite(s);
+                let joins: Vec<(f64, f64)> = f
+                    .windows(2)
+                    .flat_map(|w| {
+                        (0..20).map(move |k| {
+                            let t = f64::from(k) / 20.0;
+                            (
+                                w[0].0 + (w[1].0 - w[0].0) * t,
+                                w[0].1 + (w[1].1 - w[0].1) * t,
+                            )
+                        })
+                    })
+                    .collect();
+                f.into_iter().chain(joins)
+            })
+            .collect();
+        let covered = |&(cx, cy): &(f64, f64)| {
+            samples
+                .iter()
+                .filter(|(x, y)| {
+                    let (px, py) = (xs.map(*x), ys.map(*y));
+                    px >= cx - 4.0 && px <= cx + w + 4.0 && py >= cy - 4.0 && py <= cy + h + 4.0
+                })
+                .count()
+        };
+        let (lx, ly) = corners
+            .iter()
+            .copied()
+            .min_by_key(|c| covered(c))
+            .unwrap_or(corners[0]);
+        svg.rect(
+            lx,
+            ly,
+            w,
+            h,
+            "fill=\"white\" fill-opacity=\"0.9\" stroke=\"#999999\" stroke-width=\"0.8\"",
+        );
+        for (i, s) in series.iter().enumerate() {
+            let colour = PALETTE[i % PALETTE.len()];
+            let y = ly + 14.0 + 16.0 * i as f64;
+            svg.line(
+                lx + 6.0,
+                y - 4.0,
+                lx + 30.0,
+                y - 4.0,
+                &format!("stroke=\"{colour}\" stroke-width=\"2\""),
+            );
+            svg.circle(
+                lx + 18.0,
+                y - 4.0,
+                MARKER_RADIUS,
+                &format!("fill=\"{colour}\""),
+            );
+            svg.text(lx + 36.0, y, "start", size, &s.label, "");
+        }
+    }
+    svg.finish()
+}
+
+/// Writes a rendered plot: PNG when `path` ends in `.png` (any case), SVG otherwise.
+fn write_plot(path: &Path, svg: &str) -> Result<(), IoError> {
+    let png = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("png"));
+    if png {
+        let bytes =
+            crate::raster::svg_to_png(svg, PNG_SCALE).map_err(|reason| plot_err(path, reason))?;
+        write_bytes_atomic(path, &bytes)
+    } else {
+        write_bytes_atomic(path, svg.as_bytes())
+    }
+}
+
+/// Pixels per SVG unit of PNG output: 2, for sharp text on high-density screens and in print.
+const PNG_SCALE: f64 = 2.0;
 
 #[cfg(test)]
 mod tests {

@@ -449,7 +449,7 @@ impl Study {
 /// Rebuild the links with `n` undulating joints, keeping the tail length from the first
 /// undulating joint to the fin tip (Sec. 3.5, "subject to the same tail length").
 fn set_undulating(t: &mut toml::Table, n: f64) -> Result<(), StudyError> {
-    if !(n >= 1.0 && n <= 20.0 && n.fract() == 0.0) {
+    if !((1.0..=20.0).contains(&n) && n.fract() == 0.0) {
         return Err(bad("undulating_joints", "an integer from 1 to 20"));
     }
     let n = n as usize;
