@@ -115,29 +115,11 @@ impl Reduce {
     }
 }
 
-/// Metric columns of a results file (everything else numeric, except `case`, is a swept
-/// parameter).
-const METRICS: [&str; 19] = [
-    "speed_m_s",
-    "speed_bl_s",
-    "mean_power_w",
-    "electrical_power_w",
-    "cot",
-    "cot_j_per_m_kg",
-    "cot_electrical",
-    "cot_electrical_j_per_m_kg",
-    "stride_length_m",
-    "stride_length_bl",
-    "yaw_rate_deg_s",
-    "turning_radius_m",
-    "fin_tip_amplitude_m",
-    "thrust_n",
-    "steady",
-    "cycles_averaged",
-    "mass_kg",
-    "body_length_m",
-    "wall_time_s",
-];
+/// Whether a column of a results file is a metric (everything else numeric, except `case`,
+/// is a swept parameter).
+fn is_metric(name: &str) -> bool {
+    caudal_study::study::METRICS.contains(&name) || name == "wall_time_s"
+}
 
 /// Unit suffixes of column names and how they are shown, longest first.
 const UNITS: [(&str, &str); 22] = [
@@ -341,7 +323,7 @@ impl Data {
             .iter()
             .filter(|c| {
                 c.name != "case"
-                    && !METRICS.contains(&c.name.as_str())
+                    && !is_metric(&c.name)
                     && !plotted.contains(&c.name.as_str())
                     && !self.fixed_cols.contains(&c.name)
             })
