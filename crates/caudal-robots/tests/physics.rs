@@ -342,3 +342,51 @@ fn rig_force_averages_to_zero_in_vacuum_and_thrust_is_positive_in_water() {
     let (s0, _) = run_with(&robot(3), gait(0.0, 2.0, 30.0, 0.0), true, None, &opt);
     assert!(s0.thrust.expect("thrust").abs() < 1e-12);
 }
+
+#[test]
+fn servo_model_tracks_slow_commands_and_respects_its_speed_limit() {
+    use caudal_robots::spec::JointModel;
+    let f = robot(3);
+    let run_servo = |a: f64, hz: f64| {
+        let m = build(
+            &f,
+            &BuildOptions {
+                gait: gait(a, hz, 30.0, 0.0),
+                thrust_test: false,
+                current_m_s: None,
+                joint_model: Some(JointModel::Servo),
+            },
+        )
+        .expect("builds");
+        let mut sim = Simulator::new(m.dynamics, m.gait, m.actuators).expect("sim");
+        sim.run(&m.q0, &m.v0, &opts(6.0, 1e-4)).expect("runs")
+    };
+    let w0 = 65.0 * std::f64::consts::TAU / 60.0;
+    // Fast: 40° at 2 Hz asks for 503°/s; the servo joints never exceed 390°/s (no-load speed).
+    let tr = run_servo(40.0, 2.0);
+    let dt = tr.t[1] - tr.t[0];
+    for b in 2..=4 {
+        let th = &tr.joint_angle[b];
+        let peak = th
+            .windows(2)
+            .map(|w| ((w[1] - w[0]) / dt).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            peak <= w0 * 1.02,
+            "joint {b}: {peak} rad/s above no-load {w0}"
+        );
+        assert!(
+            peak > 0.8 * w0,
+            "joint {b} should run near its limit, got {peak}"
+        );
+    }
+    // Slow: 10° at 1 Hz is tracked to a few per cent of the amplitude once started.
+    let tr = run_servo(10.0, 1.0);
+    let amp = tr.joint_angle[3][tr.t.len() / 2..]
+        .iter()
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(
+        (amp - 10f64.to_radians()).abs() < 0.05 * 10f64.to_radians(),
+        "amplitude {amp}"
+    );
+}
