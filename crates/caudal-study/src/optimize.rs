@@ -4,7 +4,8 @@
 //! that a single weighted index hides.
 //!
 //! Normalisation (A09): `v_max` and `P_min` (or `CoT_min`) are taken over the study's whole
-//! grid, and kept fixed during the refinement.
+//! grid, joined by the grids of the studies in `normalise_with` (to compare designs, as
+//! Table 3.5 compares tails), and kept fixed during the refinement.
 
 use crate::case::StudyError;
 use crate::study::{sweep, IndexKind, OptimizeSpec, Row, Study};
@@ -163,7 +164,14 @@ pub fn optimize(
         })
     })?;
     let rows = sweep(study, out, progress)?;
-    let norm = normalisation(spec.index, &rows);
+    // Normalise over this grid and the grids of the studies named in `normalise_with`.
+    let mut pool = rows.clone();
+    for other in &spec.normalise_with {
+        let o = Study::load(&study.dir.join(other))?;
+        let sub = out.map(|d| d.join(format!("normalise-{}", o.spec.name)));
+        pool.extend(sweep(&o, sub.as_deref(), &|_, _| {})?);
+    }
+    let norm = normalisation(spec.index, &pool);
     let idx = |r: &Row| {
         index_of(
             spec.index,

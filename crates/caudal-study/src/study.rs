@@ -96,6 +96,11 @@ pub struct OptimizeSpec {
     /// Nelder–Mead iteration limit.
     #[serde(default = "default_iters")]
     pub max_iterations: u64,
+    /// Other study files (relative to this one) whose grids join the normalisation of
+    /// `v_max` and `P_min`, so that indices compare across designs (e.g. the four tails of
+    /// Table 3.5, ambiguity A09).
+    #[serde(default)]
+    pub normalise_with: Vec<PathBuf>,
 }
 
 fn yes() -> bool {
@@ -115,6 +120,8 @@ pub struct Study {
     robot: toml::Table,
     /// Parameter names and their values.
     pub params: Vec<(String, Vec<f64>)>,
+    /// The study file's folder.
+    pub dir: PathBuf,
 }
 
 /// Metric columns of a results file, in order.
@@ -289,6 +296,7 @@ impl Study {
             robot_path,
             robot,
             params,
+            dir: path.parent().unwrap_or(Path::new(".")).to_path_buf(),
         };
         // Fail early on a bad parameter: build the first case.
         if s.n_cases() > 0 {
