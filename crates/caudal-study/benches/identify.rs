@@ -54,7 +54,7 @@ fn main() {
     let total = problem.id.grid_points();
     let progress = |_d: usize, _n: Option<usize>| {
         let d = done.fetch_add(1, Ordering::Relaxed) + 1;
-        if d % (total / 20).max(1) == 0 {
+        if d.is_multiple_of((total / 20).max(1)) {
             eprintln!(
                 "  grid: {d}/{total} points, {:.0} s",
                 t0.elapsed().as_secs_f64()
