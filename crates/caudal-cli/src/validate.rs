@@ -209,5 +209,11 @@ pub fn markdown(v: &Validation) -> String {
             lag[0][f], lag[1][f], lag[2][f], lag[3][f]
         );
     }
+    let _ = writeln!(
+        s,
+        "\nThe studies of Secs. 3.5–3.7 (optimal control, fin shape, currents, number of joints) \
+         are compared with the thesis in docs/studies.md; the identification of Sec. 3.4 in \
+         docs/identification.md; speed in docs/benchmarks.md."
+    );
     s
 }
