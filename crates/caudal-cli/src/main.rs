@@ -5,6 +5,7 @@ mod gait;
 mod identify;
 mod plot;
 mod simulate;
+mod stiffness;
 mod sweep;
 mod validate;
 
@@ -35,6 +36,8 @@ enum Command {
     Plot(plot::Args),
     /// Fit hydrodynamic coefficients to measured time series (eqs. 3.22, 3.23).
     Identify(identify::Args),
+    /// Leaf-spring tail stiffness against free length (eqs. 4.6, 4.16; Fig. 4.5).
+    Stiffness(stiffness::Args),
 }
 
 /// An error the user can fix (bad file, bad option): exit code 2.
@@ -65,6 +68,7 @@ fn main() -> ExitCode {
         Command::Sweep(a) => sweep::run_sweep(a),
         Command::Optimize(a) => sweep::run_optimize(a),
         Command::Identify(a) => identify::run(a),
+        Command::Stiffness(a) => stiffness::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

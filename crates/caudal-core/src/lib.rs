@@ -6,6 +6,7 @@
 //! - [`multibody`]: the planar tree of bodies with prescribed, spring and servo joints, its
 //!   mass matrix (rigid plus added inertia) and loads;
 //! - [`actuator`]: servo torque–speed limits and electrical power;
+//! - [`beam`]: cantilever and pseudo-rigid-body models of a leaf-spring tail (eqs. 4.1–4.16);
 //! - [`gait`]: the CPG of eq. (3.1) and the travelling wave of eqs. (2.1)–(2.3);
 //! - [`sim`]: the stiff (Rosenbrock-W) integrator and uniform sampling;
 //! - [`metrics`]: steady speed, power (3.26), CoT (3.24, 4.35), stride, turning, thrust.
@@ -13,6 +14,7 @@
 //! Robots are assembled from files by the `caudal-robots` crate; this crate only knows bodies.
 
 pub mod actuator;
+pub mod beam;
 pub mod gait;
 pub mod hydro;
 pub mod linalg;
