@@ -6,6 +6,7 @@
 //! - [`multibody`]: the planar tree of bodies with prescribed, spring and servo joints, its
 //!   mass matrix (rigid plus added inertia) and loads;
 //! - [`actuator`]: servo torque–speed limits and electrical power;
+//! - [`mechanism`]: the five-bar parallel mechanism (eqs. 4.8–4.13);
 //! - [`beam`]: cantilever and pseudo-rigid-body models of a leaf-spring tail (eqs. 4.1–4.16);
 //! - [`gait`]: the CPG of eq. (3.1) and the travelling wave of eqs. (2.1)–(2.3);
 //! - [`sim`]: the stiff (Rosenbrock-W) integrator and uniform sampling;
@@ -18,6 +19,7 @@ pub mod beam;
 pub mod gait;
 pub mod hydro;
 pub mod linalg;
+pub mod mechanism;
 pub mod metrics;
 pub mod multibody;
 pub mod sim;

@@ -1,0 +1,249 @@
+//! The five-bar parallel mechanism of chapters 4 and 5: two servos at `A₁`, `B₁` turn cranks
+//! `A₁A₂`, `B₁B₂` of length `d₁`; couplers `A₂C`, `B₂C` of length `d₂` meet at the end point
+//! `C`. Inverse kinematics (eqs. 4.10–4.13), forward kinematics, and the check that a
+//! trajectory of `C` stays inside the workspace, reporting the first time it leaves it.
+
+use crate::linalg::{sub, V2};
+
+/// Why a point cannot be reached.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Unreachable {
+    /// Farther from a servo axis than crank plus coupler (`d₃, d₄ < d₁ + d₂`, eq. 4.13).
+    #[error("{servo}: the end point is {distance:.4} m from the servo axis, more than d1 + d2 = {limit:.4} m")]
+    TooFar {
+        /// `"servo A"` or `"servo B"`.
+        servo: &'static str,
+        /// Distance, m.
+        distance: f64,
+        /// `d₁ + d₂`, m.
+        limit: f64,
+    },
+    /// Closer to a servo axis than `|d₁ − d₂|`.
+    #[error("{servo}: the end point is {distance:.4} m from the servo axis, less than |d1 - d2| = {limit:.4} m")]
+    TooClose {
+        /// Servo.
+        servo: &'static str,
+        /// Distance, m.
+        distance: f64,
+        /// `|d₁ − d₂|`, m.
+        limit: f64,
+    },
+    /// The couplers would fold back: `C` on the servos' side of the line `A₂B₂` (the other
+    /// assembly mode, which the working mechanism cannot reach without a singularity).
+    #[error("the end point would fold the couplers back towards the servos")]
+    Folded,
+    /// A servo angle beyond its limit (φ₁ ≥ −86°, φ₂ ≤ 86°, eq. 4.13).
+    #[error("{servo}: angle {angle_deg:.2}° is beyond its limit {limit_deg:.2}°")]
+    ServoLimit {
+        /// Servo.
+        servo: &'static str,
+        /// Angle, degrees.
+        angle_deg: f64,
+        /// Limit, degrees.
+        limit_deg: f64,
+    },
+}
+
+/// A five-bar mechanism in its own frame `O_p`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FiveBar {
+    /// Axis of servo A, m.
+    pub a1: V2,
+    /// Axis of servo B, m.
+    pub b1: V2,
+    /// Crank length `d₁ = |A₁A₂| = |B₁B₂|`, m.
+    pub crank: f64,
+    /// Coupler length `d₂ = |A₂C| = |B₂C|`, m.
+    pub coupler: f64,
+    /// Lower limit of φ₁, rad (−86° in the thesis).
+    pub phi1_min: f64,
+    /// Upper limit of φ₂, rad (86° in the thesis).
+    pub phi2_max: f64,
+}
+
+impl FiveBar {
+    /// Distance and direction (φ₅ or φ₆, eq. 4.11) from a servo axis to `c`.
+    fn polar(&self, axis: V2, c: V2, servo: &'static str) -> Result<(f64, f64), Unreachable> {
+        let d = sub(c, axis);
+        let r = d[0].hypot(d[1]);
+        let (d1, d2) = (self.crank, self.coupler);
+        if r >= d1 + d2 {
+            return Err(Unreachable::TooFar {
+                servo,
+                distance: r,
+                limit: d1 + d2,
+            });
+        }
+        if r <= (d1 - d2).abs() {
+            return Err(Unreachable::TooClose {
+                servo,
+                distance: r,
+                limit: (d1 - d2).abs(),
+            });
+        }
+        Ok((r, d[1].atan2(d[0])))
+    }
+
+    /// Servo angles `(φ₁, φ₂)` that put the end point at `c` (eq. 4.13).
+    pub fn inverse(&self, c: V2) -> Result<(f64, f64), Unreachable> {
+        let (d1, d2) = (self.crank, self.coupler);
+        let (d3, phi5) = self.polar(self.a1, c, "servo A")?;
+        let (d4, phi6) = self.polar(self.b1, c, "servo B")?;
+        let g = |d: f64| {
+            ((d * d + d1 * d1 - d2 * d2) / (2.0 * d1 * d))
+                .clamp(-1.0, 1.0)
+                .acos()
+        };
+        let phi1 = -g(d3) + phi5;
+        let phi2 = g(d4) + phi6;
+        if !self.working_mode(phi1, phi2, c) {
+            return Err(Unreachable::Folded);
+        }
+        if phi1 < self.phi1_min {
+            return Err(Unreachable::ServoLimit {
+                servo: "servo A",
+                angle_deg: phi1.to_degrees(),
+                limit_deg: self.phi1_min.to_degrees(),
+            });
+        }
+        if phi2 > self.phi2_max {
+            return Err(Unreachable::ServoLimit {
+                servo: "servo B",
+                angle_deg: phi2.to_degrees(),
+                limit_deg: self.phi2_max.to_degrees(),
+            });
+        }
+        Ok((phi1, phi2))
+    }
+
+    /// Whether `c` lies on the far side of the line `A₂B₂` from the servo axes.
+    fn working_mode(&self, phi1: f64, phi2: f64, c: V2) -> bool {
+        let (a2, b2) = self.elbows(phi1, phi2);
+        let d = sub(b2, a2);
+        let mid = [
+            0.5 * (self.a1[0] + self.b1[0]),
+            0.5 * (self.a1[1] + self.b1[1]),
+        ];
+        let side = |p: V2| d[0] * (p[1] - a2[1]) - d[1] * (p[0] - a2[0]);
+        side(c) * side(mid) < 0.0
+    }
+
+    /// Crank tips `A₂`, `B₂` for servo angles.
+    pub fn elbows(&self, phi1: f64, phi2: f64) -> (V2, V2) {
+        let a2 = [
+            self.a1[0] + self.crank * phi1.cos(),
+            self.a1[1] + self.crank * phi1.sin(),
+        ];
+        let b2 = [
+            self.b1[0] + self.crank * phi2.cos(),
+            self.b1[1] + self.crank * phi2.sin(),
+        ];
+        (a2, b2)
+    }
+
+    /// End point for servo angles: the intersection of the coupler circles about `A₂` and
+    /// `B₂` in the working mode (on the far side of `A₂B₂` from the servos); `None` when the
+    /// couplers cannot meet.
+    pub fn forward(&self, phi1: f64, phi2: f64) -> Option<V2> {
+        let (a2, b2) = self.elbows(phi1, phi2);
+        let d = sub(b2, a2);
+        let l = d[0].hypot(d[1]);
+        let r = self.coupler;
+        if l >= 2.0 * r || l == 0.0 {
+            return None;
+        }
+        let h = (r * r - 0.25 * l * l).sqrt();
+        let m = [a2[0] + 0.5 * d[0], a2[1] + 0.5 * d[1]];
+        let n = [-d[1] / l, d[0] / l];
+        let cands = [
+            [m[0] + h * n[0], m[1] + h * n[1]],
+            [m[0] - h * n[0], m[1] - h * n[1]],
+        ];
+        cands
+            .into_iter()
+            .find(|c| self.working_mode(phi1, phi2, *c))
+    }
+
+    /// Check a trajectory `c(t)` at `n + 1` evenly spaced times on `[t0, t1]`; on failure
+    /// return the first time, its point and the reason.
+    pub fn check_trajectory(
+        &self,
+        c: impl Fn(f64) -> V2,
+        t0: f64,
+        t1: f64,
+        n: usize,
+    ) -> Result<(), (f64, V2, Unreachable)> {
+        for k in 0..=n {
+            let t = t0 + (t1 - t0) * k as f64 / n.max(1) as f64;
+            let p = c(t);
+            if let Err(e) = self.inverse(p) {
+                return Err((t, p, e));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The circular end-point trajectory of eqs. (4.8)–(4.9): `C = (δ + d₀ cos θ₁, d₀ sin θ₁)` with
+/// `θ₁ = A sin(2π f t) + B`.
+pub fn arc_point(delta: f64, d0: f64, amplitude: f64, frequency: f64, bias: f64, t: f64) -> V2 {
+    let th = amplitude * (std::f64::consts::TAU * frequency * t).sin() + bias;
+    [delta + d0 * th.cos(), d0 * th.sin()]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mech() -> FiveBar {
+        FiveBar {
+            a1: [0.0, -0.04],
+            b1: [0.0, 0.04],
+            crank: 0.115,
+            coupler: 0.095,
+            phi1_min: (-86f64).to_radians(),
+            phi2_max: 86f64.to_radians(),
+        }
+    }
+
+    #[test]
+    fn inverse_then_forward_returns_the_point() {
+        let m = mech();
+        let mut checked = 0;
+        for i in 0..40 {
+            for j in 0..40 {
+                let c = [0.02 + 0.16 * i as f64 / 39.0, -0.1 + 0.2 * j as f64 / 39.0];
+                if let Ok((p1, p2)) = m.inverse(c) {
+                    let back = m.forward(p1, p2).expect("assembles");
+                    assert!(
+                        (back[0] - c[0]).abs() < 1e-12 && (back[1] - c[1]).abs() < 1e-12,
+                        "{c:?} -> {back:?}"
+                    );
+                    // The couplers really have length d₂.
+                    let (a2, b2) = m.elbows(p1, p2);
+                    assert!((sub(c, a2)[0].hypot(sub(c, a2)[1]) - m.coupler).abs() < 1e-12);
+                    assert!((sub(c, b2)[0].hypot(sub(c, b2)[1]) - m.coupler).abs() < 1e-12);
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 200, "only {checked} reachable points");
+    }
+
+    #[test]
+    fn unreachable_points_say_why_and_trajectory_reports_first_exit() {
+        let m = mech();
+        assert!(matches!(
+            m.inverse([0.3, 0.0]),
+            Err(Unreachable::TooFar { .. })
+        ));
+        // An arc that grows beyond reach: the first failing time is reported.
+        let r = m.check_trajectory(|t| [0.12 + 0.2 * t, 0.0], 0.0, 1.0, 1000);
+        let (t, p, _) = r.expect_err("leaves the workspace");
+        assert!(t > 0.0 && t < 1.0);
+        assert!(m.inverse(p).is_err());
+        let before = [0.12 + 0.2 * (t - 1e-3), 0.0];
+        assert!(m.inverse(before).is_ok());
+    }
+}
