@@ -54,6 +54,34 @@ impl Strip {
     }
 }
 
+/// The slider on the leaf spring (Sec. 4.2): the end point of the mechanism sits at radius `d₀`
+/// from the spine pivot and the spring's free length is `L_s`; one slider position sets both,
+/// `d₀ + L_s = reach` (Table 4.1: 158 mm ↔ 5 mm, 118 mm ↔ 45 mm, reach 163 mm).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SliderTail {
+    /// `d₀ + L_s`, m.
+    pub reach: f64,
+    /// Distance between the slider's bearing centres on one side `d_R`, m.
+    pub bearing_spacing: f64,
+    /// Caudal fin length `L_f`, m.
+    pub fin_length: f64,
+}
+
+impl SliderTail {
+    /// End-point radius `d₀` for a free length `L_s`, m.
+    pub fn d0(&self, ls: f64) -> f64 {
+        self.reach - ls
+    }
+    /// PRBM link lengths `(L₁, L₂)`: `L₁ = d₀ + d_R/2 + L_s/2` (eq. 4.14), `L₂ = L_s/2 + L_f`
+    /// (eq. 4.15), m.
+    pub fn prbm_lengths(&self, ls: f64) -> (f64, f64) {
+        (
+            self.d0(ls) + 0.5 * self.bearing_spacing + 0.5 * ls,
+            0.5 * ls + self.fin_length,
+        )
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -89,6 +117,23 @@ mod tests {
             let k = f / w;
             assert!((k - s.tail_stiffness(ls, dc)).abs() < 1e-9 * k);
         }
+    }
+
+    #[test]
+    fn moving_the_slider_keeps_the_tail_length() {
+        // d₀ + L_s is fixed, so L₁ + L₂ = reach + d_R/2 + L_f for every slider position.
+        let t = SliderTail {
+            reach: 0.163,
+            bearing_spacing: 0.0082,
+            fin_length: 0.08,
+        };
+        for mm in 5..=45 {
+            let ls = mm as f64 * 1e-3;
+            let (l1, l2) = t.prbm_lengths(ls);
+            assert!((l1 + l2 - (0.163 + 0.0041 + 0.08)).abs() < 1e-12);
+            assert!(l1 > 0.0 && l2 > 0.0);
+        }
+        assert!((t.d0(0.005) - 0.158).abs() < 1e-12 && (t.d0(0.045) - 0.118).abs() < 1e-12);
     }
 
     #[test]

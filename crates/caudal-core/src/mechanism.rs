@@ -232,6 +232,19 @@ mod tests {
     }
 
     #[test]
+    fn arc_trajectory_keeps_its_radius_and_swings_its_amplitude() {
+        let (delta, d0, a, f, b) = (0.02, 0.13, 30f64.to_radians(), 2.0, 5f64.to_radians());
+        let mut th_max = f64::NEG_INFINITY;
+        for k in 0..=1000 {
+            let t = k as f64 / 1000.0 / f;
+            let c = arc_point(delta, d0, a, f, b, t);
+            assert!(((c[0] - delta).hypot(c[1]) - d0).abs() < 1e-12);
+            th_max = th_max.max(c[1].atan2(c[0] - delta));
+        }
+        assert!((th_max - (a + b)).abs() < 1e-5);
+    }
+
+    #[test]
     fn unreachable_points_say_why_and_trajectory_reports_first_exit() {
         let m = mech();
         assert!(matches!(
