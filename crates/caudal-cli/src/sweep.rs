@@ -4,7 +4,7 @@
 use crate::{classify, UserError};
 use anyhow::Result;
 use caudal_study::optimize::optimize;
-use caudal_study::study::{sweep, Study, METRICS};
+use caudal_study::study::{sweep_shard, Study, METRICS};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{json, Map, Value};
 use std::path::PathBuf;
@@ -20,6 +20,10 @@ pub struct SweepArgs {
     /// Print the rows as a JSON list.
     #[arg(long)]
     json: bool,
+    /// Run only the cases k with k mod N = K (`K/N`), e.g. one job of a cluster array; the
+    /// shards' results.csv rows concatenate into the whole study.
+    #[arg(long)]
+    shard: Option<String>,
 }
 
 /// Options of `caudal optimize`.
@@ -51,10 +55,30 @@ fn load(p: &std::path::Path) -> Result<Study> {
 /// Run `caudal sweep`.
 pub fn run_sweep(a: SweepArgs) -> Result<()> {
     let study = load(&a.study)?;
-    let n = study.n_cases();
-    let pb = bar(n);
-    let progress = |done: usize, _n: usize| pb.set_position(done as u64);
-    let rows = sweep(&study, a.out.as_deref(), &progress).map_err(classify)?;
+    let shard = match &a.shard {
+        None => (0, 1),
+        Some(s) => {
+            let parse = |s: &str| -> Option<(usize, usize)> {
+                let (k, n) = s.split_once('/')?;
+                Some((k.trim().parse().ok()?, n.trim().parse().ok()?))
+            };
+            match parse(s) {
+                Some((k, n)) if n > 0 && k < n => (k, n),
+                _ => {
+                    return Err(UserError(format!(
+                        "--shard = {s} is out of range: K/N with 0 ≤ K < N"
+                    ))
+                    .into())
+                }
+            }
+        }
+    };
+    let pb = bar(0);
+    let progress = |done: usize, n: usize| {
+        pb.set_length(n as u64);
+        pb.set_position(done as u64);
+    };
+    let rows = sweep_shard(&study, a.out.as_deref(), shard, &progress).map_err(classify)?;
     pb.finish_and_clear();
     let failed = rows.iter().filter(|r| r.error.is_some()).count();
     if a.json {

@@ -204,3 +204,38 @@ fn study_with_unknown_parameter_names_it() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("colour"), "{err}");
 }
+
+#[test]
+fn shards_concatenate_into_the_whole_study() {
+    let dir = tmp("shards");
+    let s = study(&dir);
+    let run = |args: &[&str], out: &Path| {
+        let st = Command::new(BIN)
+            .arg("sweep")
+            .arg(&s)
+            .arg("--out")
+            .arg(out)
+            .args(args)
+            .output()
+            .expect("run");
+        assert!(
+            st.status.success(),
+            "{}",
+            String::from_utf8_lossy(&st.stderr)
+        );
+    };
+    run(&[], &dir.join("all"));
+    run(&["--shard", "0/3"], &dir.join("s0"));
+    run(&["--shard", "1/3"], &dir.join("s1"));
+    run(&["--shard", "2/3"], &dir.join("s2"));
+    let mut merged = BTreeMap::new();
+    let mut total = 0;
+    for k in 0..3 {
+        let (_, r, n) = rows(&dir.join(format!("s{k}/results.csv")));
+        total += n;
+        merged.extend(r);
+    }
+    let (_, all, n) = rows(&dir.join("all/results.csv"));
+    assert_eq!(total, n, "each case in exactly one shard");
+    assert_eq!(merged, all);
+}

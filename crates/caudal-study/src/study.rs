@@ -601,8 +601,28 @@ pub fn sweep(
     out: Option<&Path>,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Vec<Row>, StudyError> {
+    sweep_shard(study, out, (0, 1), progress)
+}
+
+/// [`sweep`] restricted to the cases `k` with `k mod N = K` for `shard = (K, N)`: shards run
+/// anywhere (other machines, a cluster's job array) and their `results.csv` rows, which carry
+/// their case index, concatenate into the whole study.
+pub fn sweep_shard(
+    study: &Study,
+    out: Option<&Path>,
+    shard: (usize, usize),
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Vec<Row>, StudyError> {
+    let (k_shard, n_shard) = shard;
+    if n_shard == 0 || k_shard >= n_shard {
+        return Err(bad(
+            "--shard",
+            format!("K/N with 0 ≤ K < N (got {k_shard}/{n_shard})"),
+        ));
+    }
     let header = study.header();
-    let n = study.n_cases();
+    let all = study.n_cases();
+    let n = (0..all).filter(|k| k % n_shard == k_shard).count();
     let mut done: Vec<Row> = Vec::new();
     let writer = match out {
         Some(dir) => {
@@ -635,7 +655,9 @@ pub fn sweep(
         let mut s = HashSet::new();
         move |r| s.insert(r.case)
     });
-    let todo: Vec<usize> = (0..n).filter(|k| !seen.contains(k)).collect();
+    let todo: Vec<usize> = (0..all)
+        .filter(|k| k % n_shard == k_shard && !seen.contains(k))
+        .collect();
     let count = std::sync::atomic::AtomicUsize::new(done.len());
     progress(done.len(), n);
     let write_err = Mutex::new(None);

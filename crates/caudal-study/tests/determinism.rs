@@ -34,3 +34,37 @@ fn validation_sweep_is_identical_on_one_and_two_threads() {
         assert_eq!(p.summary.yaw_rate.to_bits(), q.summary.yaw_rate.to_bits());
     }
 }
+
+#[test]
+fn study_sweep_is_identical_on_one_and_two_threads() {
+    use caudal_study::study::{sweep, Study};
+    let dir = std::env::temp_dir().join(format!("caudal-det-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("tmp");
+    let robot = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/tadpole-n3.toml");
+    let p = dir.join("s.toml");
+    std::fs::write(
+        &p,
+        format!(
+            "robot = \"{}\"\n[set]\nduration_s = 3.0\n[[parameter]]\nname = \"amplitude_deg\"\nvalues = [20.0, 30.0, 40.0]\n[[parameter]]\nname = \"fin.thickness_m\"\nvalues = [0.0003, 0.0004]\n",
+            robot.display()
+        ),
+    )
+    .expect("write");
+    let study = Study::load(&p).expect("study");
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool");
+        pool.install(|| sweep(&study, None, &|_, _| {}).expect("sweep"))
+    };
+    let (a, b) = (run(1), run(2));
+    assert_eq!(a.len(), 6);
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(x.case, y.case);
+        let bits = |r: &caudal_study::study::Row| {
+            r.metrics.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        };
+        assert_eq!(bits(x), bits(y));
+    }
+}
