@@ -440,28 +440,35 @@ impl<G: Gait> Simulator<G> {
                 }
                 Self::stage_solve(ui, gh, nd, &self.m_n, &mut self.tmp, &self.dynamics);
             }
-            // New state and embedded error estimate; the estimate is filtered through the
-            // stage matrix (Shampine) so stiff, strongly damped fin modes do not dominate it.
+            // New state and embedded error estimate. A raw estimate within tolerance is
+            // accepted as it is; otherwise it is filtered through the stage matrix
+            // (Shampine), so that stiff, strongly damped fin modes do not dominate it.
             self.y2.copy_from_slice(&self.y);
             self.w.fill(0.0);
             for j in 0..self.tab.stages {
                 axpy(self.tab.m[j], &self.u[j], &mut self.y2);
                 axpy(self.tab.e[j], &self.u[j], &mut self.w);
             }
-            Self::stage_solve(
-                &mut self.w,
-                gh,
-                nd,
-                &self.m_n,
-                &mut self.tmp,
-                &self.dynamics,
-            );
-            let mut err = 0.0;
-            for i in 0..err_len {
-                let sc = opt.atol + opt.rtol * self.y2[i].abs().max(self.y[i].abs());
-                err += (self.w[i] / sc).powi(2);
+            let norm = |w: &[f64], y: &[f64], y2: &[f64]| {
+                let mut e = 0.0;
+                for i in 0..err_len {
+                    let sc = opt.atol + opt.rtol * y2[i].abs().max(y[i].abs());
+                    e += (w[i] / sc).powi(2);
+                }
+                (e / err_len as f64).sqrt()
+            };
+            let mut err = norm(&self.w, &self.y, &self.y2);
+            if err > 1.0 {
+                Self::stage_solve(
+                    &mut self.w,
+                    gh,
+                    nd,
+                    &self.m_n,
+                    &mut self.tmp,
+                    &self.dynamics,
+                );
+                err = norm(&self.w, &self.y, &self.y2);
             }
-            let err = (err / err_len as f64).sqrt();
             if !err.is_finite() {
                 return Err(SimError::NonFinite { time: t });
             }
