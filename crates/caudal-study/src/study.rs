@@ -369,16 +369,19 @@ impl Study {
         Ok(file)
     }
 
-    /// The robot file of case `k`.
-    pub fn case_robot(&self, k: usize) -> Result<RobotFile, StudyError> {
+    /// Parameter names with their values in case `k`.
+    pub fn case_named(&self, k: usize) -> Vec<(String, f64)> {
         let vals = self.case_values(k);
-        let named: Vec<(String, f64)> = self
-            .params
+        self.params
             .iter()
             .map(|(n, _)| n.clone())
             .zip(vals)
-            .collect();
-        self.robot_with(&named)
+            .collect()
+    }
+
+    /// The robot file of case `k`.
+    pub fn case_robot(&self, k: usize) -> Result<RobotFile, StudyError> {
+        self.robot_with(&self.case_named(k))
     }
 
     /// Run one parameter set into a row (errors become rows with NaN metrics).
@@ -433,14 +436,7 @@ impl Study {
 
     /// Run case `k`.
     pub fn run(&self, k: usize) -> Row {
-        let vals = self.case_values(k);
-        let named: Vec<(String, f64)> = self
-            .params
-            .iter()
-            .map(|(n, _)| n.clone())
-            .zip(vals)
-            .collect();
-        self.run_values(k, &named)
+        self.run_values(k, &self.case_named(k))
     }
 
     /// Header of the results file.
