@@ -11,6 +11,7 @@ mod reach;
 mod reach_spine;
 mod simulate;
 mod stiffness;
+mod synthesize;
 mod sweep;
 mod validate;
 mod validate_bistable;

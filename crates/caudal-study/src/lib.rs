@@ -10,6 +10,7 @@ pub mod case;
 pub mod identify;
 pub mod modulation;
 pub mod optimize;
+pub mod pool;
 pub mod stiffness_fish;
 pub mod study;
 pub mod tadpole;
