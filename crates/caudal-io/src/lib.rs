@@ -12,6 +12,9 @@
 //!   series, metric against a parameter, body-shape filmstrips, parameter sweeps); a path ending
 //!   in `.png` gives a PNG instead ([`svg_to_png`], cargo feature `png`, on by default).
 //!
+//! - [`Report`]: a self-contained HTML report of sections, tables and inline SVG figures
+//!   ([`svg_panels`], [`svg_xy`] give a plot's SVG text).
+//!
 //! Every writer is atomic: it writes `<path>.tmp`, syncs it and renames it over `<path>`, so a
 //! reader never sees a half-written file. Parent directories are not created. Every error is an
 //! [`IoError`] that names the file concerned.
@@ -29,6 +32,7 @@ mod error;
 mod frame;
 mod parquet_io;
 mod raster;
+mod report;
 mod svg;
 mod table;
 
@@ -41,7 +45,9 @@ pub use frame::{
 };
 pub use parquet_io::{read_parquet, write_parquet, ROW_GROUP_ROWS};
 pub use raster::svg_to_png;
+pub use report::{Block, Report, Section};
 pub use svg::{
-    colormap, plot_heatmap, plot_panels, plot_snapshots, plot_xy, Panel, Series, Snapshot, XySeries,
+    colormap, plot_heatmap, plot_panels, plot_snapshots, plot_xy, svg_panels, svg_xy, Panel,
+    Series, Snapshot, XySeries,
 };
 pub use table::{Column, Table};

@@ -445,6 +445,25 @@ pub fn plot_panels(
     x: &[f64],
     panels: &[Panel],
 ) -> Result<(), IoError> {
+    check_panels(path, x, panels)?;
+    write_plot(path, &render_panels(title, x_label, x, panels))
+}
+
+/// The SVG text of [`plot_panels`], for embedding (e.g. in an HTML report).
+///
+/// # Errors
+/// [`IoError::InvalidPlot`] (with an empty path) if a series' length differs from `x.len()`.
+pub fn svg_panels(
+    title: &str,
+    x_label: &str,
+    x: &[f64],
+    panels: &[Panel],
+) -> Result<String, IoError> {
+    check_panels(Path::new(""), x, panels)?;
+    Ok(render_panels(title, x_label, x, panels))
+}
+
+fn check_panels(path: &Path, x: &[f64], panels: &[Panel]) -> Result<(), IoError> {
     for (k, panel) in panels.iter().enumerate() {
         for s in &panel.series {
             if s.values.len() != x.len() {
@@ -462,8 +481,7 @@ pub fn plot_panels(
             }
         }
     }
-    let svg = render_panels(title, x_label, x, panels);
-    write_plot(path, &svg)
+    Ok(())
 }
 
 fn render_panels(title: &str, x_label: &str, x: &[f64], panels: &[Panel]) -> String {
@@ -1093,8 +1111,27 @@ pub fn plot_xy(
     y_label: &str,
     series: &[XySeries],
 ) -> Result<(), IoError> {
-    if let Some(s) = series.iter().find(|s| s.x.len() != s.y.len()) {
-        return Err(plot_err(
+    check_xy(path, series)?;
+    write_plot(path, &render_xy(title, x_label, y_label, series))
+}
+
+/// The SVG text of [`plot_xy`], for embedding (e.g. in an HTML report).
+///
+/// # Errors
+/// [`IoError::InvalidPlot`] (with an empty path) if a series' `x` and `y` differ in length.
+pub fn svg_xy(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[XySeries],
+) -> Result<String, IoError> {
+    check_xy(Path::new(""), series)?;
+    Ok(render_xy(title, x_label, y_label, series))
+}
+
+fn check_xy(path: &Path, series: &[XySeries]) -> Result<(), IoError> {
+    match series.iter().find(|s| s.x.len() != s.y.len()) {
+        Some(s) => Err(plot_err(
             path,
             format!(
                 "series {:?} has {} x values but {} y values",
@@ -1102,9 +1139,9 @@ pub fn plot_xy(
                 s.x.len(),
                 s.y.len()
             ),
-        ));
+        )),
+        None => Ok(()),
     }
-    write_plot(path, &render_xy(title, x_label, y_label, series))
 }
 
 fn render_xy(title: &str, x_label: &str, y_label: &str, series: &[XySeries]) -> String {
