@@ -26,5 +26,7 @@ pub mod motive;
 pub mod power;
 pub mod track;
 
-pub use data::{Estimate, ForceLog, MotionTake, MotorChannel, PointTrack, PoseTrack, Recording};
+pub use data::{
+    Estimate, ForceLog, MotionTake, MotorChannel, PointTrack, PoseTrack, PowerLog, Recording,
+};
 pub use error::LabError;
