@@ -95,6 +95,9 @@ pub enum IdentifyError {
         /// The columns present.
         found: String,
     },
+    /// A pool recording (Motive take, load-cell log, …) is malformed.
+    #[error(transparent)]
+    Lab(#[from] caudal_lab::LabError),
     /// A measurement file's values are unusable.
     #[error("{}: {reason}", path.display())]
     Measurement {
@@ -795,8 +798,12 @@ pub struct Series {
     pub y: Vec<f64>,
 }
 
-/// Read one measurement CSV: column `t_s` and the quantity's column.
+/// Read one measurement: a CSV with column `t_s` and the quantity's column, or a pool
+/// recording reduced to the quantity (see [`read_recording_as`]).
 pub fn read_measurement(path: &Path, quantity: Quantity) -> Result<Series, IdentifyError> {
+    if let Some(s) = read_recording_as(path, quantity)? {
+        return Ok(s);
+    }
     let table = caudal_io::read_csv(path)?;
     let col = |name: &str| {
         table
@@ -811,6 +818,73 @@ pub fn read_measurement(path: &Path, quantity: Quantity) -> Result<Series, Ident
     let t = col("t_s")?;
     let y = col(quantity.column())?;
     Ok(Series { t, y })
+}
+
+/// A pool recording as a measured series, or `None` if the file is not one
+/// ([`caudal_lab::detect`] recognises it from its content):
+/// - fin-tip displacement from a motion-capture take: the `fin_tip` marker's (else the last
+///   marker's) offset across the first rigid body's axis in its own frame
+///   ([`caudal_lab::analysis::fin_tip_lateral`]);
+/// - thrust from a load-cell log: lever ratio × force;
+/// - speed from a take or pose track: the filtered speed of the first rigid body
+///   ([`caudal_lab::analysis::filtered_velocity`]).
+///
+/// Missing samples (dropped frames) are left out.
+pub fn read_recording_as(path: &Path, quantity: Quantity) -> Result<Option<Series>, IdentifyError> {
+    use caudal_lab::analysis::{filtered_velocity, fin_tip_lateral, AnalysisSettings};
+    use caudal_lab::{detect, Recording};
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return Ok(None); // the CSV reader reports it
+    };
+    let Some(format) = detect::sniff(&text) else {
+        return Ok(None);
+    };
+    let (_, rec) = detect::parse_recording(&text, None).map_err(|e| e.in_file(path))?;
+    let bad = |reason: String| IdentifyError::Measurement {
+        path: path.to_path_buf(),
+        reason,
+    };
+    let (t, y) = match (quantity, rec) {
+        (Quantity::FinTipDisplacement, Recording::Motion(m)) => {
+            let body = m
+                .bodies
+                .first()
+                .ok_or_else(|| bad("the take has no rigid body (the head)".into()))?;
+            let tip = m
+                .markers
+                .iter()
+                .find(|p| p.name == "fin_tip")
+                .or(m.markers.last())
+                .ok_or_else(|| bad("the take has no marker for the fin tip".into()))?;
+            (tip.t.clone(), fin_tip_lateral(body, tip))
+        }
+        (Quantity::Thrust, Recording::Force(f)) => (f.t.clone(), f.thrust_n()),
+        (Quantity::Speed, Recording::Motion(m)) => {
+            let body = m
+                .bodies
+                .first()
+                .ok_or_else(|| bad("the take has no rigid body".into()))?;
+            let v = filtered_velocity(body, &AnalysisSettings::default())
+                .map_err(|e| bad(e.to_string()))?;
+            (v.t, v.speed_m_s)
+        }
+        (q, _) => {
+            return Err(bad(format!(
+                "a {} recording does not give the {} this identification fits",
+                format.name(),
+                q.name()
+            )))
+        }
+    };
+    let (t, y): (Vec<f64>, Vec<f64>) = t
+        .into_iter()
+        .zip(y)
+        .filter(|(t, y)| t.is_finite() && y.is_finite())
+        .unzip();
+    if t.len() < 2 {
+        return Err(bad("fewer than two usable samples".into()));
+    }
+    Ok(Some(Series { t, y }))
 }
 
 /// Write one measurement CSV (creating its folder).

@@ -7,6 +7,7 @@
 
 pub mod bistable_fish;
 pub mod case;
+pub mod experiment;
 pub mod identify;
 pub mod modulation;
 pub mod optimize;
