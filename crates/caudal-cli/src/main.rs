@@ -1,13 +1,16 @@
 //! The `caudal` command. Each subcommand is a thin call into the library crates: parsing
 //! arguments, printing tables or JSON, writing files. No physics lives here.
 
+mod analyze;
 mod beam;
 mod buckle;
+mod compare;
 mod gait;
 mod identify;
 mod modulate;
 mod plot;
 mod reach;
+mod report;
 mod reach_spine;
 mod simulate;
 mod stiffness;
@@ -54,6 +57,15 @@ enum Command {
     Reach(reach::Args),
     /// Large-deflection beam by the chained-beam-constraint model (eqs. 5.7-5.18).
     Beam(beam::Args),
+    /// Swimming metrics of pool recordings (Motive, pose, load-cell, power files) with
+    /// uncertainties.
+    Analyze(analyze::Args),
+    /// Pool runs beside simulations of the same conditions: errors and overlaid series.
+    Compare(compare::Args),
+    /// One self-contained HTML report of a robot: parameters, simulation, identification, runs.
+    Report(report::Args),
+    /// Synthetic pool recordings of a simulated robot (Motive take, load-cell and power logs).
+    SynthesizePool(synthesize::Args),
 }
 
 /// An error the user can fix (bad file, bad option): exit code 2.
@@ -108,6 +120,10 @@ fn main() -> ExitCode {
         Command::Modulate(a) => modulate::run(a),
         Command::Reach(a) => reach::run(a),
         Command::Beam(a) => beam::run(a),
+        Command::Analyze(a) => analyze::run(a),
+        Command::Compare(a) => compare::run(a),
+        Command::Report(a) => report::run(a),
+        Command::SynthesizePool(a) => synthesize::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
