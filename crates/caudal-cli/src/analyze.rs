@@ -40,10 +40,9 @@ impl LabOptions {
     pub fn settings(&self) -> Result<AnalysisSettings> {
         let positive = |name: &str, v: Option<f64>| -> Result<()> {
             match v {
-                Some(x) if !(x.is_finite() && x > 0.0) => Err(UserError(format!(
-                    "{name} = {x} is out of range: {name} > 0"
-                ))
-                .into()),
+                Some(x) if !(x.is_finite() && x > 0.0) => {
+                    Err(UserError(format!("{name} = {x} is out of range: {name} > 0")).into())
+                }
                 _ => Ok(()),
             }
         };

@@ -29,11 +29,7 @@ pub struct Args {
 }
 
 /// Compare every run under `path`.
-pub fn comparisons(
-    path: &Path,
-    robot: Option<&Path>,
-    lab: &LabOptions,
-) -> Result<Vec<Comparison>> {
+pub fn comparisons(path: &Path, robot: Option<&Path>, lab: &LabOptions) -> Result<Vec<Comparison>> {
     if let Some(r) = robot.filter(|r| !r.is_file()) {
         return Err(UserError(format!("--robot {}: no such file", r.display())).into());
     }
@@ -98,7 +94,13 @@ pub fn comparison_json(c: &Comparison) -> Value {
 pub fn slug(label: &str) -> String {
     let s: String = label
         .chars()
-        .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
         .collect();
     if s.is_empty() {
         "run".into()

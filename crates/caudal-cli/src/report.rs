@@ -52,8 +52,7 @@ pub fn run(a: Args) -> Result<()> {
         r.sections.push(identification(id)?);
     }
     if let Some(runs) = &a.runs {
-        r.sections
-            .push(experiments(runs, &a.robot, &a.lab)?);
+        r.sections.push(experiments(runs, &a.robot, &a.lab)?);
     }
     caudal_io::write_bytes_atomic(&a.out, r.to_html().as_bytes())?;
     println!("wrote {}", a.out.display());
@@ -105,14 +104,34 @@ fn simulation(robot: &caudal_robots::Robot) -> Result<Section> {
     let rows = vec![
         vec!["speed".into(), fmt(s.speed), "m/s".into()],
         vec!["speed".into(), fmt(s.speed_bl_s), "BL/s".into()],
-        vec!["mean actuator power (eq. 3.26)".into(), fmt(s.mean_power), "W".into()],
-        vec!["electrical power".into(), fmt(s.electrical_power), "W".into()],
+        vec![
+            "mean actuator power (eq. 3.26)".into(),
+            fmt(s.mean_power),
+            "W".into(),
+        ],
+        vec![
+            "electrical power".into(),
+            fmt(s.electrical_power),
+            "W".into(),
+        ],
         vec!["CoT P/(m g U) (eq. 3.24)".into(), opt(s.cot), "—".into()],
-        vec!["CoT P/(m U) (eq. 4.35)".into(), opt(s.cot_specific), "J/(m·kg)".into()],
+        vec![
+            "CoT P/(m U) (eq. 4.35)".into(),
+            opt(s.cot_specific),
+            "J/(m·kg)".into(),
+        ],
         vec!["stride length".into(), fmt(s.stride_length), "m".into()],
-        vec!["yaw rate".into(), fmt(s.yaw_rate.to_degrees()), "°/s".into()],
+        vec![
+            "yaw rate".into(),
+            fmt(s.yaw_rate.to_degrees()),
+            "°/s".into(),
+        ],
         vec!["turning radius".into(), opt(s.turning_radius), "m".into()],
-        vec!["fin-tip amplitude".into(), fmt(s.fin_tip_amplitude), "m".into()],
+        vec![
+            "fin-tip amplitude".into(),
+            fmt(s.fin_tip_amplitude),
+            "m".into(),
+        ],
         vec!["steady".into(), s.steady.to_string(), "".into()],
     ];
     let t = &out.trajectory;
@@ -149,7 +168,12 @@ fn simulation(robot: &caudal_robots::Robot) -> Result<Section> {
         .with(Block::Text(format!(
             "Gait of the robot file: A = {} °, f = {} Hz, ξ = {} °, bias {} °; metrics over the \
              steady window {:.2}–{:.2} s ({} cycles).",
-            g.amplitude_deg, g.frequency_hz, g.phase_lag_deg, g.bias_deg, s.window.0, s.window.1,
+            g.amplitude_deg,
+            g.frequency_hz,
+            g.phase_lag_deg,
+            g.bias_deg,
+            s.window.0,
+            s.window.1,
             s.cycles_averaged
         )))
         .with(Block::Table {
@@ -243,7 +267,10 @@ fn experiments(
             .map(|q| {
                 vec![
                     q.quantity.to_string(),
-                    format!("{:.4} ± {:.4}", q.experiment.value, q.experiment.uncertainty),
+                    format!(
+                        "{:.4} ± {:.4}",
+                        q.experiment.value, q.experiment.uncertainty
+                    ),
                     format!("{:.4}", q.simulation),
                     format!("{:+.1}", q.error_pct),
                 ]

@@ -29,18 +29,28 @@ fn json_of(out: &std::process::Output) -> Value {
 }
 
 fn truth(run: &str) -> Value {
-    let p = root().join("data/examples/pool").join(run).join("truth.json");
+    let p = root()
+        .join("data/examples/pool")
+        .join(run)
+        .join("truth.json");
     serde_json::from_str(&std::fs::read_to_string(p).expect("truth.json")).expect("json")
 }
 
 fn within(m: &Value, key: &str, truth: f64) {
-    let v = m[key].as_f64().unwrap_or_else(|| panic!("{key} missing in {m}"));
-    let u = m[format!("{key}_uncertainty")].as_f64().expect("uncertainty");
+    let v = m[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{key} missing in {m}"));
+    let u = m[format!("{key}_uncertainty")]
+        .as_f64()
+        .expect("uncertainty");
     assert!(
         (v - truth).abs() <= u,
         "{key}: {v} ± {u} does not cover the truth {truth}"
     );
-    assert!(u < 0.2 * truth.abs(), "{key}: uncertainty {u} is not useful");
+    assert!(
+        u < 0.2 * truth.abs(),
+        "{key}: uncertainty {u} is not useful"
+    );
 }
 
 #[test]
@@ -48,22 +58,49 @@ fn analyze_recovers_the_generators_speed_radius_and_power() {
     let turn = json_of(&caudal(&["analyze", "data/examples/pool/turn", "--json"]));
     let t = truth("turn");
     within(&turn, "speed_m_s", t["speed_m_s"].as_f64().expect("v"));
-    within(&turn, "yaw_rate_deg_s", t["yaw_rate_deg_s"].as_f64().expect("w"));
-    within(&turn, "turning_radius_m", t["turning_radius_m"].as_f64().expect("r"));
-    within(&turn, "mean_power_w", t["mean_power_w"].as_f64().expect("p"));
+    within(
+        &turn,
+        "yaw_rate_deg_s",
+        t["yaw_rate_deg_s"].as_f64().expect("w"),
+    );
+    within(
+        &turn,
+        "turning_radius_m",
+        t["turning_radius_m"].as_f64().expect("r"),
+    );
+    within(
+        &turn,
+        "mean_power_w",
+        t["mean_power_w"].as_f64().expect("p"),
+    );
     within(&turn, "thrust_n", t["thrust_n"].as_f64().expect("f"));
     assert!(turn["cot"].is_number() && turn["cot_j_per_m_kg"].is_number());
 
-    let straight = json_of(&caudal(&["analyze", "data/examples/pool/straight", "--json"]));
+    let straight = json_of(&caudal(&[
+        "analyze",
+        "data/examples/pool/straight",
+        "--json",
+    ]));
     let s = truth("straight");
     within(&straight, "speed_m_s", s["speed_m_s"].as_f64().expect("v"));
-    within(&straight, "mean_power_w", s["mean_power_w"].as_f64().expect("p"));
-    assert!(straight["turning_radius_m"].is_null(), "straight has no radius");
+    within(
+        &straight,
+        "mean_power_w",
+        s["mean_power_w"].as_f64().expect("p"),
+    );
+    assert!(
+        straight["turning_radius_m"].is_null(),
+        "straight has no radius"
+    );
 }
 
 #[test]
 fn a_folder_of_repeats_gives_each_run_and_their_combination() {
-    let r = json_of(&caudal(&["analyze", "data/examples/pool/repeats", "--json"]));
+    let r = json_of(&caudal(&[
+        "analyze",
+        "data/examples/pool/repeats",
+        "--json",
+    ]));
     let runs = r["runs"].as_array().expect("runs");
     assert_eq!(runs.len(), 3);
     let speeds: Vec<f64> = runs
@@ -72,11 +109,18 @@ fn a_folder_of_repeats_gives_each_run_and_their_combination() {
         .collect();
     let mean = speeds.iter().sum::<f64>() / 3.0;
     let v = r["speed_m_s"].as_f64().expect("combined");
-    assert!((v - mean).abs() < 1e-12, "combined speed is the mean of the runs");
+    assert!(
+        (v - mean).abs() < 1e-12,
+        "combined speed is the mean of the runs"
+    );
     let spread = speeds.iter().cloned().fold(f64::MIN, f64::max)
         - speeds.iter().cloned().fold(f64::MAX, f64::min);
     assert!(r["speed_m_s_uncertainty"].as_f64().expect("u") >= 0.5 * spread);
-    within(&r, "speed_m_s", truth("repeats/run-1")["speed_m_s"].as_f64().expect("v"));
+    within(
+        &r,
+        "speed_m_s",
+        truth("repeats/run-1")["speed_m_s"].as_f64().expect("v"),
+    );
 }
 
 #[test]
@@ -134,7 +178,11 @@ fn report_is_one_self_contained_html_file() {
         "--out",
         html.to_str().expect("utf8"),
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let h = std::fs::read_to_string(&html).expect("html");
     for part in [
         "<h2>Parameters</h2>",
@@ -151,9 +199,15 @@ fn report_is_one_self_contained_html_file() {
 
 #[test]
 fn identify_reads_motive_takes_and_recovers_the_generators_coefficients() {
-    let r = json_of(&caudal(&["identify", "studies/identify-pool.toml", "--json"]));
+    let r = json_of(&caudal(&[
+        "identify",
+        "studies/identify-pool.toml",
+        "--json",
+    ]));
     let cdf = r["best"]["fin.drag_coefficient"].as_f64().expect("cdf");
-    let cmf = r["best"]["fin.added_mass_coefficient"].as_f64().expect("cmf");
+    let cmf = r["best"]["fin.added_mass_coefficient"]
+        .as_f64()
+        .expect("cmf");
     // Generated with C_df = 1.6, C_mf = 0.12 (data/examples/pool/README.md); the grid steps
     // are 0.1 and 0.02.
     assert!((cdf - 1.6).abs() < 0.1 + 1e-9, "C_df = {cdf}");

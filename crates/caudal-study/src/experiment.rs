@@ -315,7 +315,9 @@ pub fn compare_run(
         .ok_or_else(|| ExperimentError::NoConditions {
             run: run.label.clone(),
         })?;
-    let robot_path = robot.map(Path::to_path_buf).unwrap_or_else(|| c.robot.clone());
+    let robot_path = robot
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| c.robot.clone());
     let model: Robot = load_robot(&robot_path)?;
     let case: Case = c.case(&model);
     let sim = run_robot(&model, &case)?;
@@ -352,13 +354,19 @@ fn pair(
         ("frequency_hz", Some(1.0 / sim.trajectory.period)),
         ("speed_m_s", swimming.then_some(s.speed)),
         ("speed_bl_s", swimming.then_some(s.speed_bl_s)),
-        ("yaw_rate_deg_s", swimming.then_some(s.yaw_rate.to_degrees())),
+        (
+            "yaw_rate_deg_s",
+            swimming.then_some(s.yaw_rate.to_degrees()),
+        ),
         ("turning_radius_m", s.turning_radius.filter(|_| swimming)),
         ("fin_tip_amplitude_m", Some(s.fin_tip_amplitude)),
         ("thrust_n", thrust),
         ("mean_power_w", Some(s.electrical_power)),
         ("cot", s.cot_electrical.filter(|_| swimming)),
-        ("cot_j_per_m_kg", s.cot_electrical_specific.filter(|_| swimming)),
+        (
+            "cot_j_per_m_kg",
+            s.cot_electrical_specific.filter(|_| swimming),
+        ),
         ("stride_length_m", swimming.then_some(s.stride_length)),
     ];
     let measured = m.entries();
@@ -405,12 +413,7 @@ fn overlays(
             .or(m.bodies.first());
         if let Some(b) = body {
             if let Ok(v) = analysis::filtered_velocity(b, s) {
-                let speed: Vec<f64> = tr
-                    .u
-                    .iter()
-                    .zip(&tr.v)
-                    .map(|(u, v)| u.hypot(*v))
-                    .collect();
+                let speed: Vec<f64> = tr.u.iter().zip(&tr.v).map(|(u, v)| u.hypot(*v)).collect();
                 out.push(Overlay {
                     label: "speed (m/s)".into(),
                     t_experiment: v.t.clone(),
