@@ -478,7 +478,7 @@ impl Parameter {
 }
 
 /// Remove `.` and `name/..` components lexically (`studies/../data/x.csv` → `data/x.csv`).
-fn normalize(p: &Path) -> PathBuf {
+pub(crate) fn normalize(p: &Path) -> PathBuf {
     use std::path::Component;
     let mut out: Vec<Component<'_>> = Vec::new();
     for c in p.components() {

@@ -102,7 +102,7 @@
 //! | `gait.bias_deg` | −180 … 180 |
 
 use crate::case::{run_robot, Case, StudyError};
-use crate::identify::{self, Coefficient, Quantity, Series, SplitMix64};
+use crate::identify::{self, normalize, Coefficient, Quantity, Series, SplitMix64};
 use caudal_core::{Actuator, Trajectory, Transmission};
 use caudal_lab::data::PowerLog;
 use caudal_lab::motive::{write_motive, MotiveWriteOptions};
@@ -1229,25 +1229,6 @@ fn relative_to(dir: &Path, target: &Path) -> PathBuf {
         out.push(c.as_os_str());
     }
     out
-}
-
-fn normalize(p: &Path) -> PathBuf {
-    use std::path::Component;
-    let mut out: Vec<Component<'_>> = Vec::new();
-    for c in p.components() {
-        match c {
-            Component::CurDir => {}
-            Component::ParentDir if matches!(out.last(), Some(Component::Normal(_))) => {
-                out.pop();
-            }
-            other => out.push(other),
-        }
-    }
-    if out.is_empty() {
-        PathBuf::from(".")
-    } else {
-        out.iter().collect()
-    }
 }
 
 // ---------------------------------------------------------------------------------------------
