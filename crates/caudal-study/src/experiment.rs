@@ -62,7 +62,7 @@ pub enum ExperimentError {
         path: PathBuf,
     },
     /// A run cannot be simulated: no conditions.
-    #[error("{run}: no run.toml beside the recording and no --robot given: cannot simulate its conditions")]
+    #[error("{run}: no run.toml beside the recording, so its conditions (gait, duration, mass) are unknown: write one (keys: caudal_study::pool, docs/experiments.md)")]
     NoConditions {
         /// The run.
         run: String,
