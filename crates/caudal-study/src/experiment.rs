@@ -26,7 +26,7 @@
 use crate::case::{run_robot, Case, CaseOutput, StudyError};
 use crate::pool::{PoolError, RunConditions};
 use caudal_lab::analysis::{self, AnalysisSettings, Metrics};
-use caudal_lab::detect::{read_recording, sniff, Format};
+use caudal_lab::detect::{parse_recording, read_recording, sniff, Format};
 use caudal_lab::{Estimate, ForceLog, LabError, MotionTake, PowerLog, Recording};
 use caudal_robots::{load_robot, Robot, RobotError};
 use std::path::{Path, PathBuf};
@@ -144,13 +144,29 @@ fn conditions_beside(file: &Path) -> Result<Option<RunConditions>, ExperimentErr
 
 fn add_file(run: &mut Run, path: &Path, lever_ratio: Option<f64>) -> Result<(), ExperimentError> {
     let (format, rec) = read_recording(path, lever_ratio)?;
+    add(run, path, format, rec);
+    Ok(())
+}
+
+/// Add a file already read (the folder walk reads each file once, to recognise it).
+fn add_text(
+    run: &mut Run,
+    path: &Path,
+    text: &str,
+    lever_ratio: Option<f64>,
+) -> Result<(), ExperimentError> {
+    let (format, rec) = parse_recording(text, lever_ratio).map_err(|e| e.in_file(path))?;
+    add(run, path, format, rec);
+    Ok(())
+}
+
+fn add(run: &mut Run, path: &Path, format: Format, rec: Recording) {
     run.files.push((path.to_path_buf(), format));
     match rec {
         Recording::Motion(m) => run.motion = Some(m),
         Recording::Force(f) => run.force = Some(f),
         Recording::Power(p) => run.power = Some(p),
     }
-    Ok(())
 }
 
 fn relative(root: &Path, p: &Path) -> String {
@@ -194,14 +210,14 @@ fn walk(
         d.runs.push(run);
     } else {
         // Recognise the files by content; unreadable or unrecognised ones are skipped.
-        let mut found: Vec<(PathBuf, Format)> = Vec::new();
+        let mut found: Vec<(PathBuf, Format, String)> = Vec::new();
         for p in entries.iter().filter(|p| p.is_file()) {
             let Ok(text) = std::fs::read_to_string(p) else {
                 d.skipped.push(p.clone());
                 continue;
             };
             match sniff(&text) {
-                Some(f) => found.push((p.clone(), f)),
+                Some(f) => found.push((p.clone(), f, text)),
                 None => d.skipped.push(p.clone()),
             }
         }
@@ -210,17 +226,17 @@ fn walk(
             Format::LoadCell => 1,
             Format::Power => 2,
         };
-        let one_each = (0..3).all(|k| found.iter().filter(|(_, f)| kind(*f) == k).count() <= 1);
+        let one_each = (0..3).all(|k| found.iter().filter(|(_, f, _)| kind(*f) == k).count() <= 1);
         if one_each && !found.is_empty() {
             let mut run = empty_run(label, None);
-            for (p, _) in &found {
-                add_file(&mut run, p, lever_ratio)?;
+            for (p, _, text) in &found {
+                add_text(&mut run, p, text, lever_ratio)?;
             }
             d.runs.push(run);
         } else {
-            for (p, _) in &found {
+            for (p, _, text) in &found {
                 let mut run = empty_run(relative(root, p), None);
-                add_file(&mut run, p, lever_ratio)?;
+                add_text(&mut run, p, text, lever_ratio)?;
                 d.runs.push(run);
             }
         }
