@@ -28,7 +28,7 @@ pub mod multibody;
 pub mod sim;
 
 pub use actuator::Servo;
-pub use gait::{Cpg, CpgParams, Gait, SpineDrive, SpineMode, Stroke, TravellingWave};
+pub use gait::{Cpg, CpgParams, Gait, ServoSpine, SpineDrive, SpineMode, Stroke, TravellingWave};
 pub use hydro::BodyFluid;
 pub use metrics::{summarize, MetricInputs, Summary};
 pub use multibody::{

@@ -5,7 +5,9 @@
 //! [`caudal_core::Tether`]). The mechanism drives E along the monostable arc (eqs. 5.5–5.6) or
 //! along the bistable path with the spine precompressed by ΔL (eqs. 5.19–5.20); the spine's
 //! shape, any snap-through and the fin's bending come out of the dynamics. This is the
-//! dynamic model of the bistable mode that the thesis leaves open.
+//! dynamic model of the bistable mode that the thesis leaves open. With
+//! `simulation.joint_model = "servo"` the two servos sit between the path and E
+//! ([`caudal_core::ServoSpine`]: speed-limited, unloaded).
 
 use crate::chain::{strip_hinge_stiffness, RobotModel};
 use crate::error::{check_positive, check_range, RobotError};
@@ -15,8 +17,8 @@ use crate::BuildOptions;
 use caudal_core::hydro::{drag_factor, strip_added_mass};
 use caudal_core::mechanism::FiveBar;
 use caudal_core::{
-    Actuator, BaseMode, Body, BodyFluid, Dynamics, Joint, Model, SpineDrive, SpineMode, Tether,
-    Transmission,
+    Actuator, BaseMode, Body, BodyFluid, Dynamics, Joint, Model, ServoSpine, SpineDrive, SpineMode,
+    Tether, Transmission,
 };
 use serde::Deserialize;
 
@@ -328,13 +330,8 @@ impl BistableFile {
     pub fn build(&self, opt: &BuildOptions) -> Result<RobotModel, RobotError> {
         let g = &opt.gait;
         g.validate("gait")?;
-        if opt.joint_model.unwrap_or(self.simulation.joint_model) == JointModel::Servo {
-            return Err(RobotError::Field {
-                field: "simulation.joint_model".into(),
-                value: "servo".into(),
-                allowed: "ideal (the spine end follows the mechanism's path)".into(),
-            });
-        }
+        let servo_model =
+            opt.joint_model.unwrap_or(self.simulation.joint_model) == JointModel::Servo;
         if g.frequency_hz > self.servo.max_frequency_hz {
             return Err(RobotError::field(
                 "frequency_hz",
@@ -486,7 +483,11 @@ impl BistableFile {
         let sim = self.simulation.options();
         Ok(RobotModel {
             dynamics,
-            gait: Box::new(drive),
+            gait: if servo_model {
+                Box::new(ServoSpine::new(drive, self.mechanism.five_bar(), &servo))
+            } else {
+                Box::new(drive)
+            },
             actuators,
             mass: self.mass(),
             gravity: self.fluid.gravity_m_s2,

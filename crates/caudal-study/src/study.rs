@@ -8,6 +8,8 @@
 //! `undulating_joints` (rebuilds the tail with that many undulating joints at the same tail
 //! length, Sec. 3.5). Case `k` is a pure function of the study and `k` (row-major over the
 //! parameters, the first slowest), so sweeps are deterministic, resumable and shardable.
+//! Top-level `thrust_test = true` clamps the head in every case; `joint_model = "servo"`
+//! puts speed-limited servos between the commands and the joints (or the mechanism).
 //!
 //! ```toml
 //! robot = "../robots/tadpole-n3.toml"
@@ -22,6 +24,7 @@
 //! ```
 
 use crate::case::{run_robot, Case, StudyError};
+use caudal_robots::spec::JointModel;
 use caudal_robots::{robot_from_table, Robot, RobotError};
 use rayon::prelude::*;
 use serde::Deserialize;
@@ -55,6 +58,10 @@ pub struct StudySpec {
     /// Clamp the head on the thrust rig in every case (thrust studies, Figs. 3.6, 5.20).
     #[serde(default)]
     pub thrust_test: bool,
+    /// How joints (or the mechanism's servos) follow their commands in every case: `"ideal"`
+    /// or `"servo"` (speed-limited servos); the robot file's `simulation.joint_model` if absent.
+    #[serde(default)]
+    pub joint_model: Option<JointModel>,
 }
 
 /// One swept parameter: explicit values or an inclusive range with a step.
@@ -428,6 +435,7 @@ impl Study {
         let res = self.robot_with(named).and_then(|robot| {
             let mut c = Case::with_gait(robot.gait().clone());
             c.thrust_test = self.spec.thrust_test;
+            c.joint_model = self.spec.joint_model;
             run_robot(&robot, &c)
         });
         let wall_time_s = t0.elapsed().as_secs_f64();

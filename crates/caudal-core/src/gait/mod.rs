@@ -7,7 +7,7 @@ pub mod stroke;
 pub mod wave;
 
 pub use cpg::{Cpg, CpgParams};
-pub use spine::{SpineDrive, SpineMode};
+pub use spine::{ServoSpine, SpineDrive, SpineMode};
 pub use stroke::Stroke;
 pub use wave::TravellingWave;
 

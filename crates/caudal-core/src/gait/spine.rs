@@ -8,9 +8,17 @@
 //! r sin α)` with `r = L_s − γ` so that E passes the straight-spine point (A07), `α = a sin 2πft
 //! + b`; bistable: `E = (d₁ + L_c cos ψ, L_c sin ψ)`, `ψ = A sin 2πft + b`. The precompression
 //! and the amplitude ramp up smoothly over `ramp` seconds from the straight spine.
+//!
+//! [`ServoSpine`] puts the two servos between the path and E: each servo angle follows the
+//! inverse kinematics of the path through its position loop, `φ̇ = φ̇_c + (k_p/k_d)(φ_c − φ)`,
+//! but never faster than the no-load speed; E is the forward kinematics of the servo angles.
+//! This is the unloaded servo (its rotor inertia and the load's slowing along the torque–speed
+//! line are left out: docs/assumptions.md).
 
 use super::Gait;
+use crate::actuator::Servo;
 use crate::linalg::V2;
+use crate::mechanism::FiveBar;
 use crate::multibody::JointCommand;
 use std::f64::consts::TAU;
 
@@ -127,6 +135,104 @@ impl Gait for SpineDrive {
     }
 }
 
+/// The spine-end gait through two speed-limited servos of a five-bar (see the module docs).
+/// Its states are the two servo angles, rad.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ServoSpine {
+    /// The commanded path.
+    pub drive: SpineDrive,
+    /// The mechanism in its frame (the path's frame `O_h`).
+    pub mechanism: FiveBar,
+    /// Highest servo speed (the no-load speed), rad/s.
+    pub max_rate: f64,
+    /// Position-loop bandwidth `k_p/k_d`, 1/s.
+    pub bandwidth: f64,
+}
+
+impl ServoSpine {
+    /// The servos of `servo` on `mechanism`, following `drive`.
+    pub fn new(drive: SpineDrive, mechanism: FiveBar, servo: &Servo) -> Self {
+        Self {
+            drive,
+            mechanism,
+            max_rate: servo.no_load_speed,
+            bandwidth: servo.kp / servo.kd.max(f64::MIN_POSITIVE),
+        }
+    }
+
+    /// Commanded servo angles at `t` (`None` off the workspace).
+    fn command(&self, t: f64) -> Option<[f64; 2]> {
+        let (a, b) = self.mechanism.inverse(self.drive.point(t).0).ok()?;
+        Some([a, b])
+    }
+
+    /// Servo speeds for the servo angles `phi` at `t`.
+    pub fn rates(&self, t: f64, phi: &[f64]) -> [f64; 2] {
+        let h = 1e-6 / self.drive.frequency.max(1e-3);
+        let (Some(c), Some(ca), Some(cb)) =
+            (self.command(t), self.command(t - h), self.command(t + h))
+        else {
+            return [0.0; 2];
+        };
+        let mut w = [0.0; 2];
+        for i in 0..2 {
+            let feed = (cb[i] - ca[i]) / (2.0 * h);
+            w[i] = (feed + self.bandwidth * (c[i] - phi[i])).clamp(-self.max_rate, self.max_rate);
+        }
+        w
+    }
+
+    /// E in the mechanism frame for servo angles (the commanded point where the couplers
+    /// cannot meet).
+    fn end_point(&self, t: f64, phi: [f64; 2]) -> V2 {
+        self.mechanism
+            .forward(phi[0], phi[1])
+            .unwrap_or_else(|| self.drive.point(t).0)
+    }
+}
+
+impl Gait for ServoSpine {
+    fn channels(&self) -> usize {
+        2
+    }
+    fn states(&self) -> usize {
+        2
+    }
+    fn init(&self, state: &mut [f64]) {
+        let c = self.command(0.0).unwrap_or([0.0; 2]);
+        state[..2].copy_from_slice(&c);
+    }
+    fn derivative(&self, t: f64, state: &[f64], d: &mut [f64]) {
+        let w = self.rates(t, state);
+        d[..2].copy_from_slice(&w);
+    }
+    fn commands(&self, t: f64, state: &[f64], out: &mut [JointCommand]) {
+        let phi = [state[0], state[1]];
+        let w = self.rates(t, state);
+        let p = self.end_point(t, phi);
+        // E's velocity along the servo motion, by a central difference of the kinematics.
+        let h = 1e-7;
+        let pa = self.end_point(t, [phi[0] - h * w[0], phi[1] - h * w[1]]);
+        let pb = self.end_point(t, [phi[0] + h * w[0], phi[1] + h * w[1]]);
+        let v = [(pb[0] - pa[0]) / (2.0 * h), (pb[1] - pa[1]) / (2.0 * h)];
+        let e = self.drive.to_head(p);
+        // The tether is a spring and damper on position and rate; it uses no acceleration.
+        out[0] = JointCommand {
+            angle: e[0],
+            rate: -v[0],
+            accel: 0.0,
+        };
+        out[1] = JointCommand {
+            angle: e[1],
+            rate: -v[1],
+            accel: 0.0,
+        };
+    }
+    fn period(&self) -> f64 {
+        self.drive.period()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -174,5 +280,118 @@ mod tests {
             let (p0, _) = g.point(0.0);
             assert!((p0[0] - 0.166).abs() < 1e-12 && p0[1].abs() < 1e-12);
         }
+    }
+}
+
+#[cfg(test)]
+mod servo_tests {
+    use super::*;
+
+    fn servo_spine(rpm: f64) -> ServoSpine {
+        let drive = SpineDrive {
+            origin: [-0.13, 0.0],
+            d1: 0.026,
+            length: 0.14,
+            mode: SpineMode::Monostable { gamma: 0.02 },
+            amplitude: 60f64.to_radians(),
+            bias: 0.0,
+            frequency: 4.0,
+            ramp: 0.5,
+        };
+        let mechanism = FiveBar {
+            a1: [0.0, -0.07],
+            b1: [0.0, 0.07],
+            crank: 0.105,
+            coupler: 0.10,
+            phi1_min: f64::NEG_INFINITY,
+            phi1_max: 77f64.to_radians(),
+            phi2_min: -77f64.to_radians(),
+            phi2_max: f64::INFINITY,
+            crossed: true,
+        };
+        let servo = Servo {
+            stall_torque: 5.0,
+            no_load_speed: rpm * TAU / 60.0,
+            supply_voltage: 11.1,
+            idle_current: 0.0,
+            kp: 30.0,
+            kd: 0.3,
+        };
+        ServoSpine::new(drive, mechanism, &servo)
+    }
+
+    /// Servo angles over `[0, t_end]` by classical RK4, and the largest speed met.
+    fn follow(g: &ServoSpine, t_end: f64) -> Vec<(f64, [f64; 2], [f64; 2])> {
+        let dt = 1e-4;
+        let mut phi = [0.0; 2];
+        g.init(&mut phi);
+        let mut out = Vec::new();
+        let f = |t: f64, p: [f64; 2]| g.rates(t, &p);
+        let steps = (t_end / dt) as usize;
+        for k in 0..steps {
+            let t = k as f64 * dt;
+            out.push((t, phi, g.command(t).unwrap()));
+            let k1 = f(t, phi);
+            let k2 = f(
+                t + 0.5 * dt,
+                [phi[0] + 0.5 * dt * k1[0], phi[1] + 0.5 * dt * k1[1]],
+            );
+            let k3 = f(
+                t + 0.5 * dt,
+                [phi[0] + 0.5 * dt * k2[0], phi[1] + 0.5 * dt * k2[1]],
+            );
+            let k4 = f(t + dt, [phi[0] + dt * k3[0], phi[1] + dt * k3[1]]);
+            for i in 0..2 {
+                phi[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn a_fast_servo_tracks_the_path_exactly() {
+        // The loop with feed-forward starts on the command, so it stays on it.
+        let g = servo_spine(10_000.0);
+        for (t, phi, c) in follow(&g, 1.5) {
+            for i in 0..2 {
+                assert!((phi[i] - c[i]).abs() < 1e-6, "t = {t}: {phi:?} vs {c:?}");
+            }
+        }
+        // And E is the path's point.
+        let mut out = [JointCommand::default(); 2];
+        let t = 1.2;
+        let phi = g.command(t).unwrap();
+        g.commands(t, &phi, &mut out);
+        let e = g.drive.to_head(g.drive.point(t).0);
+        assert!((out[0].angle - e[0]).abs() < 1e-9 && (out[1].angle - e[1]).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_slow_servo_never_exceeds_its_speed_and_stays_inside_the_command() {
+        // The path needs about 54 rpm at 4 Hz; a 30 rpm servo lags and falls short.
+        let g = servo_spine(30.0);
+        let run = follow(&g, 2.0);
+        let (mut lo, mut hi, mut clo, mut chi) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+        for w in run.windows(2) {
+            let (t, p, c) = w[0];
+            for i in 0..2 {
+                let rate = (w[1].1[i] - p[i]) / (w[1].0 - t);
+                assert!(rate.abs() <= g.max_rate * (1.0 + 1e-9), "t = {t}: {rate}");
+            }
+            if t > 1.0 {
+                (lo, hi) = (lo.min(p[0]), hi.max(p[0]));
+                (clo, chi) = (clo.min(c[0]), chi.max(c[0]));
+            }
+        }
+        assert!(
+            lo > clo - 1e-9 && hi < chi + 1e-9,
+            "{lo}..{hi} outside {clo}..{chi}"
+        );
+        assert!(
+            hi - lo < 0.9 * (chi - clo),
+            "swing {} of {}",
+            hi - lo,
+            chi - clo
+        );
     }
 }
