@@ -9,6 +9,25 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 use std::path::Path;
 
+/// Table 5.2 of the thesis (experiment): f (Hz), IND_V (%), IND_C (%).
+const TABLE_5_2: [(f64, f64, f64); 7] = [
+    (1.0, 25.0, -48.3),
+    (1.5, 13.5, -23.3),
+    (2.0, 17.8, 5.5),
+    (2.5, 15.4, 8.3),
+    (3.0, 16.7, 5.3),
+    (3.5, 23.1, 6.3),
+    (4.0, 18.5, 4.1),
+];
+
+/// The thesis's IND_V and IND_C at `f`, if Table 5.2 has that frequency.
+fn table_5_2(f: f64) -> Option<(f64, f64)> {
+    TABLE_5_2
+        .iter()
+        .find(|r| (r.0 - f).abs() < 1e-9)
+        .map(|r| (r.1, r.2))
+}
+
 /// Run the command.
 pub fn run(robots: &Path, quick: bool, as_json: bool, markdown: Option<&Path>) -> Result<()> {
     let p = robots.join("bistable-fish-wide.toml");
@@ -45,7 +64,9 @@ pub fn run(robots: &Path, quick: bool, as_json: bool, markdown: Option<&Path>) -
                        "speed_bistable_m_s": p.v_b, "cot_monostable_j_per_m_kg": p.cot_m,
                        "cot_bistable_j_per_m_kg": p.cot_b, "thrust_monostable_n": p.t_m,
                        "thrust_bistable_n": p.t_b, "ind_v_pct": p.ind_v(), "ind_c_pct": p.ind_c(),
-                       "ind_t_pct": p.ind_t()})
+                       "ind_t_pct": p.ind_t(),
+                       "thesis_ind_v_pct": table_5_2(p.frequency_hz).map(|t| t.0),
+                       "thesis_ind_c_pct": table_5_2(p.frequency_hz).map(|t| t.1)})
             })
             .collect();
         let turns: Vec<_> = v
@@ -144,13 +165,17 @@ fn markdown_of(v: &BistableValidation, quick: bool) -> String {
     );
     let _ = writeln!(
         s,
-        "| f (Hz) | V_M (m/s) | V_B (m/s) | IND_V | CoT_M | CoT_B (J/(m·kg)) | IND_C | T_M (N) | T_B (N) | IND_T |"
+        "| f (Hz) | V_M (m/s) | V_B (m/s) | IND_V | IND_V thesis | CoT_M | CoT_B (J/(m·kg)) | IND_C | IND_C thesis | T_M (N) | T_B (N) | IND_T |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|");
     for p in &v.pairs {
+        let (tv, tc) = match table_5_2(p.frequency_hz) {
+            Some((a, b)) => (format!("{a:+.1} %"), format!("{b:+.1} %")),
+            None => ("–".into(), "–".into()),
+        };
         let _ = writeln!(
             s,
-            "| {} | {:.3} | {:.3} | {:+.0} % | {:.2} | {:.2} | {:+.0} % | {:.2} | {:.2} | {:+.0} % |",
+            "| {} | {:.3} | {:.3} | {:+.0} % | {tv} | {:.2} | {:.2} | {:+.0} % | {tc} | {:.2} | {:.2} | {:+.0} % |",
             p.frequency_hz,
             p.v_m,
             p.v_b,
@@ -167,6 +192,14 @@ fn markdown_of(v: &BistableValidation, quick: bool) -> String {
         s,
         "\nTurning used one-sided monostable arcs (bias 25°, amplitude 25°, γ = 2, 7, 12 cm); Fig. \
          5.22's trajectories are only drawn (assumption in studies/bistable-fish-turning.toml).\n"
+    );
+    let _ = writeln!(
+        s,
+        "Why the modes rank differently from the thesis (docs/studies.md, \"Bistable fish\"): the \
+         model's thrust is the fin's quasi-steady drag (studies/bistable-fish-thrust-sources.toml), \
+         in which the snap pulls backwards, and speed-limited servos hurt the bistable mode first \
+         (studies/bistable-fish-servo.toml), so neither the fluid model nor a servo limit turns \
+         the snap into the thesis's gain.\n"
     );
     s
 }
