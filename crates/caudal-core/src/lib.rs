@@ -33,5 +33,6 @@ pub use hydro::BodyFluid;
 pub use metrics::{summarize, MetricInputs, Summary};
 pub use multibody::{
     BaseMode, Body, Coord, Dynamics, Joint, JointCommand, Model, ModelError, PointLoad, Tether,
+    TrailingEdge,
 };
 pub use sim::{Actuator, SimError, SimOptions, Simulator, SolverStats, Trajectory, Transmission};

@@ -1,7 +1,8 @@
 //! The planar multibody engine: a tree of rigid bodies rooted at a floating (or clamped) head,
 //! joints that are prescribed by a gait, passive torsional springs with dampers (the fin
 //! segments, eqs. 3.19–3.20) or torque-driven servos. Fluid loads act on every body (drag and
-//! added mass in body axes, see [`crate::hydro`]); added mass enters the mass matrix.
+//! added mass in body axes, see [`crate::hydro`]); added mass enters the mass matrix. A fin's
+//! trailing edge may also shed momentum into the wake ([`TrailingEdge`], off unless asked).
 //!
 //! Generalised coordinates are the head pose `(x, y, ψ₀)` (when floating) and the angles of the
 //! non-prescribed joints. With body velocities `ṙ_b = J_b q̇ + (prescribed part)`, the equations
@@ -108,6 +109,24 @@ pub struct Model {
     /// Points of bodies held on a path that moves with the head (the end of a spine driven by
     /// a mechanism on the head, chapter 5).
     pub tethers: Vec<Tether>,
+    /// Trailing edges that shed lateral momentum into the wake (Lighthill's reactive term).
+    pub trailing_edges: Vec<TrailingEdge>,
+}
+
+/// The trailing edge of a slender body chain, where the fluid's lateral momentum leaves the
+/// body for the wake. Strip added mass alone (each strip's `−d/dt(m w n)`) averages to zero
+/// over a periodic stroke; Lighthill's large-amplitude elongated-body theory adds at the edge
+/// the force `−m (½ w² τ − u w n)`, with `m` the added mass per length there, `τ` the unit
+/// tangent pointing aft, `n` the normal, and `u = V·τ`, `w = V·n` the edge's velocity through
+/// the water. Its mean is the classical `½ m (⟨ḣ²⟩ − U²⟨h′²⟩)` thrust.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrailingEdge {
+    /// Body whose distal end is the edge (its `−x` axis points aft).
+    pub body: usize,
+    /// The edge's point in the body frame, m.
+    pub point: V2,
+    /// Added mass per unit length at the edge (`C π ρ s²/4` for span `s`), kg/m.
+    pub added_mass_per_length: f64,
 }
 
 /// A pin that ties a point of a body to a target moving in the head frame, enforced by a
@@ -173,6 +192,12 @@ pub enum ModelError {
     /// A tether on a body that does not exist.
     #[error("a tether holds body {body}, which the model does not have")]
     BadTether {
+        /// Body index.
+        body: usize,
+    },
+    /// A trailing edge on a body that does not exist.
+    #[error("a trailing edge is on body {body}, which the model does not have")]
+    BadTrailingEdge {
         /// Body index.
         body: usize,
     },
@@ -399,6 +424,9 @@ impl Dynamics {
                     _ => {}
                 }
             }
+        }
+        if let Some(te) = model.trailing_edges.iter().find(|e| e.body >= nb) {
+            return Err(ModelError::BadTrailingEdge { body: te.body });
         }
         let tethered = !model.tethers.is_empty();
         let mut tether_path = Vec::new();
@@ -707,6 +735,19 @@ impl Dynamics {
             let l = &mut self.loads[pl.body];
             l.f_ext = add(l.f_ext, pl.force);
             l.tau_ext += cross(sub(at, st.r), pl.force);
+        }
+        for te in &self.model.trailing_edges {
+            let st = &self.state[te.body];
+            let arm = rot(st.c, st.s, te.point);
+            let at = add(st.p, arm);
+            let v = sub(add(st.pd, perp(arm).map(|x| x * st.omega)), current);
+            // Body axes: τ = −x, n = y, so −m(½w²τ − u w n) = m(½ w², −v_x w).
+            let vb = rot_t(st.c, st.s, v);
+            let m = te.added_mass_per_length;
+            let f = rot(st.c, st.s, [0.5 * m * vb[1] * vb[1], -m * vb[0] * vb[1]]);
+            let l = &mut self.loads[te.body];
+            l.f_ext = add(l.f_ext, f);
+            l.tau_ext += cross(sub(at, st.r), f);
         }
     }
 

@@ -571,7 +571,9 @@ impl<G: Gait> Simulator<G> {
                     let sc = opt.atol + opt.rtol * y2[i].abs().max(y[i].abs());
                     e += (w[i] / sc).powi(2);
                 }
-                (e / err_len as f64).sqrt()
+                // A model with nothing to integrate (every joint prescribed, head clamped) has
+                // no error to estimate.
+                (e / err_len.max(1) as f64).sqrt()
             };
             let mut err = norm(&self.w, &self.y, &self.y2);
             if err > 1.0 {

@@ -22,6 +22,7 @@ fn head(fluid: BodyFluid, force: [f64; 2]) -> Simulator<Cpg> {
         head_force: force,
         point_loads: Vec::new(),
         tethers: Vec::new(),
+        trailing_edges: Vec::new(),
     };
     let gait = Cpg::new(CpgParams {
         frequency: 1.0,

@@ -18,7 +18,7 @@ use caudal_core::hydro::{drag_factor, strip_added_mass};
 use caudal_core::mechanism::FiveBar;
 use caudal_core::{
     Actuator, BaseMode, Body, BodyFluid, Dynamics, Joint, Model, ServoSpine, SpineDrive, SpineMode,
-    Tether, Transmission,
+    Tether, TrailingEdge, Transmission,
 };
 use serde::Deserialize;
 
@@ -130,6 +130,11 @@ pub struct BistableFin {
     pub drag_coefficient: f64,
     /// Added-mass coefficient.
     pub added_mass_coefficient: f64,
+    /// Coefficient `C` of the reactive force at the trailing edge (Lighthill's term, added
+    /// mass per length `C π ρ s²/4` at the tip span `s`); 0 (the default) leaves it out, as
+    /// the thesis's Morison loads do; 1 is slender-body theory.
+    #[serde(default)]
+    pub trailing_edge_coefficient: f64,
 }
 
 /// The five-bar of Fig. 5.3 (Table 5.1).
@@ -301,6 +306,12 @@ impl BistableFile {
         }
         check_range("spine.damping_s", s.damping_s, 0.0, 10.0)?;
         let f = &self.fin;
+        check_range(
+            "fin.trailing_edge_coefficient",
+            f.trailing_edge_coefficient,
+            0.0,
+            10.0,
+        )?;
         check_positive("fin.length_m", f.length_m, 10.0)?;
         check_positive("fin.root_span_m", f.root_span_m, 10.0)?;
         check_range("fin.tip_span_m", f.tip_span_m, 0.0, 10.0)?;
@@ -440,6 +451,20 @@ impl BistableFile {
             });
             prev = [-zeta, 0.0];
         }
+        let trailing_edges = if f.trailing_edge_coefficient > 0.0 && rho > 0.0 {
+            vec![TrailingEdge {
+                body: bodies.len() - 1,
+                point: [-zeta, 0.0],
+                added_mass_per_length: strip_added_mass(
+                    rho,
+                    f.tip_span_m,
+                    1.0,
+                    f.trailing_edge_coefficient,
+                ),
+            }]
+        } else {
+            Vec::new()
+        };
         let current = opt.current_m_s.unwrap_or(self.fluid.current_m_s);
         let model = Model {
             bodies,
@@ -458,6 +483,7 @@ impl BistableFile {
                 stiffness: self.tether.stiffness_n_m,
                 damping: self.tether.damping_n_s_m,
             }],
+            trailing_edges,
         };
         let dynamics = Dynamics::new(model)?;
         let servo = self.servo.servo();

@@ -14,7 +14,7 @@ use crate::spec::{AddedMassBasis, JointModel, LinkRole, RobotFile};
 use caudal_core::hydro::{drag_factor, lamb_k_oblate, strip_added_mass};
 use caudal_core::{
     Actuator, BaseMode, Body, BodyFluid, Cpg, CpgParams, Dynamics, Gait, Joint, Model, Servo,
-    SimOptions, Transmission, TravellingWave,
+    SimOptions, TrailingEdge, Transmission, TravellingWave,
 };
 use std::f64::consts::{PI, TAU};
 
@@ -283,6 +283,20 @@ pub fn build(f: &RobotFile, opt: &BuildOptions) -> Result<RobotModel, RobotError
         });
         prev_tip = [-zeta, 0.0];
     }
+    let trailing_edges = if fin.trailing_edge_coefficient > 0.0 && rho > 0.0 {
+        vec![TrailingEdge {
+            body: bodies.len() - 1,
+            point: [-zeta, 0.0],
+            added_mass_per_length: strip_added_mass(
+                rho,
+                fin.trailing_edge_m,
+                1.0,
+                fin.trailing_edge_coefficient,
+            ),
+        }]
+    } else {
+        Vec::new()
+    };
     let current = opt.current_m_s.unwrap_or(f.fluid.current_m_s);
     let model = Model {
         bodies,
@@ -295,6 +309,7 @@ pub fn build(f: &RobotFile, opt: &BuildOptions) -> Result<RobotModel, RobotError
         head_force: [0.0, 0.0],
         point_loads: Vec::new(),
         tethers: Vec::new(),
+        trailing_edges,
     };
     let dynamics = Dynamics::new(model)?;
     let gait: Box<dyn Gait> = match g.kind {

@@ -17,7 +17,8 @@ use caudal_core::beam::{SliderTail, Strip};
 use caudal_core::hydro::{drag_factor, strip_added_mass};
 use caudal_core::mechanism::FiveBar;
 use caudal_core::{
-    Actuator, BaseMode, Body, BodyFluid, Dynamics, Joint, Model, Servo, Stroke, Transmission,
+    Actuator, BaseMode, Body, BodyFluid, Dynamics, Joint, Model, Servo, Stroke, TrailingEdge,
+    Transmission,
 };
 use serde::Deserialize;
 use std::f64::consts::TAU;
@@ -149,6 +150,11 @@ pub struct CaudalFin {
     pub drag_coefficient: f64,
     /// C_m.
     pub added_mass_coefficient: f64,
+    /// Coefficient `C` of the reactive force at the trailing edge (Lighthill's term, added
+    /// mass per length `C π ρ s²/4` at the span `s`); 0 (the default) leaves it out, as the
+    /// thesis's loads do; 1 is slender-body theory.
+    #[serde(default)]
+    pub trailing_edge_coefficient: f64,
 }
 
 /// Five-bar geometry (Table 4.1; servo axes assumed, A05).
@@ -277,6 +283,12 @@ impl FishFile {
         check_positive("fin.span_m", f.span_m, 10.0)?;
         check_positive("fin.mass_kg", f.mass_kg, 100.0)?;
         check_range("fin.load_arm_m", f.load_arm_m, 0.0, f.length_m)?;
+        check_range(
+            "fin.trailing_edge_coefficient",
+            f.trailing_edge_coefficient,
+            0.0,
+            10.0,
+        )?;
         let m = &self.mechanism;
         check_range("mechanism.pivot_offset_m", m.pivot_offset_m, -1.0, 1.0)?;
         check_positive("mechanism.crank_m", m.crank_m, 10.0)?;
@@ -454,6 +466,20 @@ impl FishFile {
             }
             .scaled(on),
         };
+        let trailing_edges = if f.trailing_edge_coefficient > 0.0 && rho > 0.0 {
+            vec![TrailingEdge {
+                body: 2,
+                point: [-l2, 0.0],
+                added_mass_per_length: strip_added_mass(
+                    rho,
+                    f.span_m,
+                    1.0,
+                    f.trailing_edge_coefficient,
+                ),
+            }]
+        } else {
+            Vec::new()
+        };
         let current = opt.current_m_s.unwrap_or(self.fluid.current_m_s);
         let model = Model {
             bodies: vec![head, plate, tail],
@@ -466,6 +492,7 @@ impl FishFile {
             head_force: [0.0, 0.0],
             point_loads: Vec::new(),
             tethers: Vec::new(),
+            trailing_edges,
         };
         let dynamics = Dynamics::new(model)?;
         let servo = self.servo();

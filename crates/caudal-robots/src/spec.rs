@@ -177,6 +177,11 @@ pub struct FinSpec {
     pub drag_coefficient: f64,
     /// Added-mass coefficient C_mf.
     pub added_mass_coefficient: f64,
+    /// Coefficient `C` of the reactive force at the trailing edge (Lighthill's term, added
+    /// mass per length `C π ρ L₂²/4`); 0 (the default) leaves it out, as the thesis's Morison
+    /// loads do; 1 is slender-body theory.
+    #[serde(default)]
+    pub trailing_edge_coefficient: f64,
 }
 
 /// The servos (Sec. 3.1.1) and their electrical model.
@@ -377,6 +382,12 @@ impl RobotFile {
         check_range(
             "fin.added_mass_coefficient",
             fin.added_mass_coefficient,
+            0.0,
+            10.0,
+        )?;
+        check_range(
+            "fin.trailing_edge_coefficient",
+            fin.trailing_edge_coefficient,
             0.0,
             10.0,
         )?;
