@@ -9,7 +9,7 @@
 //! `simulation.joint_model = "servo"` the two servos sit between the path and E
 //! ([`caudal_core::ServoSpine`]: speed-limited, unloaded).
 
-use crate::chain::{strip_hinge_stiffness, RobotModel};
+use crate::chain::{check_trailing_edge, fin_trailing_edge, strip_hinge_stiffness, RobotModel};
 use crate::error::{check_positive, check_range, RobotError};
 use crate::gait::{GaitKind, GaitSpec};
 use crate::spec::{FluidSpec, JointModel, ServoSpec, SimulationSpec};
@@ -18,7 +18,7 @@ use caudal_core::hydro::{drag_factor, strip_added_mass};
 use caudal_core::mechanism::FiveBar;
 use caudal_core::{
     Actuator, BaseMode, Body, BodyFluid, Dynamics, Joint, Model, ServoSpine, SpineDrive, SpineMode,
-    Tether, TrailingEdge, Transmission,
+    Tether, Transmission,
 };
 use serde::Deserialize;
 
@@ -306,12 +306,7 @@ impl BistableFile {
         }
         check_range("spine.damping_s", s.damping_s, 0.0, 10.0)?;
         let f = &self.fin;
-        check_range(
-            "fin.trailing_edge_coefficient",
-            f.trailing_edge_coefficient,
-            0.0,
-            10.0,
-        )?;
+        check_trailing_edge(f.trailing_edge_coefficient)?;
         check_positive("fin.length_m", f.length_m, 10.0)?;
         check_positive("fin.root_span_m", f.root_span_m, 10.0)?;
         check_range("fin.tip_span_m", f.tip_span_m, 0.0, 10.0)?;
@@ -451,20 +446,13 @@ impl BistableFile {
             });
             prev = [-zeta, 0.0];
         }
-        let trailing_edges = if f.trailing_edge_coefficient > 0.0 && rho > 0.0 {
-            vec![TrailingEdge {
-                body: bodies.len() - 1,
-                point: [-zeta, 0.0],
-                added_mass_per_length: strip_added_mass(
-                    rho,
-                    f.tip_span_m,
-                    1.0,
-                    f.trailing_edge_coefficient,
-                ),
-            }]
-        } else {
-            Vec::new()
-        };
+        let trailing_edges = fin_trailing_edge(
+            bodies.len() - 1,
+            [-zeta, 0.0],
+            rho,
+            f.tip_span_m,
+            f.trailing_edge_coefficient,
+        );
         let current = opt.current_m_s.unwrap_or(self.fluid.current_m_s);
         let model = Model {
             bodies,

@@ -57,6 +57,31 @@ pub struct RobotModel {
     pub fin_first_body: usize,
 }
 
+/// Lighthill's trailing edge at `point` of `body` (the last fin body) with edge span `span`,
+/// when `coefficient > 0` and there is water; the fin key is `fin.trailing_edge_coefficient`.
+pub(crate) fn fin_trailing_edge(
+    body: usize,
+    point: [f64; 2],
+    density: f64,
+    span: f64,
+    coefficient: f64,
+) -> Vec<TrailingEdge> {
+    if coefficient > 0.0 && density > 0.0 {
+        vec![TrailingEdge {
+            body,
+            point,
+            added_mass_per_length: strip_added_mass(density, span, 1.0, coefficient),
+        }]
+    } else {
+        Vec::new()
+    }
+}
+
+/// Check `fin.trailing_edge_coefficient` (0 = off, 1 = slender-body theory).
+pub(crate) fn check_trailing_edge(coefficient: f64) -> Result<(), RobotError> {
+    crate::error::check_range("fin.trailing_edge_coefficient", coefficient, 0.0, 10.0).map(|_| ())
+}
+
 /// The servo of the file as an engine servo.
 pub fn servo_of(f: &RobotFile) -> Servo {
     f.servo.servo()
@@ -283,20 +308,13 @@ pub fn build(f: &RobotFile, opt: &BuildOptions) -> Result<RobotModel, RobotError
         });
         prev_tip = [-zeta, 0.0];
     }
-    let trailing_edges = if fin.trailing_edge_coefficient > 0.0 && rho > 0.0 {
-        vec![TrailingEdge {
-            body: bodies.len() - 1,
-            point: [-zeta, 0.0],
-            added_mass_per_length: strip_added_mass(
-                rho,
-                fin.trailing_edge_m,
-                1.0,
-                fin.trailing_edge_coefficient,
-            ),
-        }]
-    } else {
-        Vec::new()
-    };
+    let trailing_edges = fin_trailing_edge(
+        bodies.len() - 1,
+        [-zeta, 0.0],
+        rho,
+        fin.trailing_edge_m,
+        fin.trailing_edge_coefficient,
+    );
     let current = opt.current_m_s.unwrap_or(f.fluid.current_m_s);
     let model = Model {
         bodies,

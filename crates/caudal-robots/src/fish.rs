@@ -8,7 +8,7 @@
 //! a trajectory that leaves the workspace is refused with the first time and point. Servo
 //! torques come from the mechanism statics by virtual work and give the power of eq. (4.46).
 
-use crate::chain::RobotModel;
+use crate::chain::{check_trailing_edge, fin_trailing_edge, RobotModel};
 use crate::error::{check_positive, check_range, RobotError};
 use crate::gait::{GaitKind, GaitSpec};
 use crate::spec::{FluidSpec, JointModel, ServoSpec, SimulationSpec};
@@ -17,8 +17,7 @@ use caudal_core::beam::{SliderTail, Strip};
 use caudal_core::hydro::{drag_factor, strip_added_mass};
 use caudal_core::mechanism::FiveBar;
 use caudal_core::{
-    Actuator, BaseMode, Body, BodyFluid, Dynamics, Joint, Model, Servo, Stroke, TrailingEdge,
-    Transmission,
+    Actuator, BaseMode, Body, BodyFluid, Dynamics, Joint, Model, Servo, Stroke, Transmission,
 };
 use serde::Deserialize;
 use std::f64::consts::TAU;
@@ -283,12 +282,7 @@ impl FishFile {
         check_positive("fin.span_m", f.span_m, 10.0)?;
         check_positive("fin.mass_kg", f.mass_kg, 100.0)?;
         check_range("fin.load_arm_m", f.load_arm_m, 0.0, f.length_m)?;
-        check_range(
-            "fin.trailing_edge_coefficient",
-            f.trailing_edge_coefficient,
-            0.0,
-            10.0,
-        )?;
+        check_trailing_edge(f.trailing_edge_coefficient)?;
         let m = &self.mechanism;
         check_range("mechanism.pivot_offset_m", m.pivot_offset_m, -1.0, 1.0)?;
         check_positive("mechanism.crank_m", m.crank_m, 10.0)?;
@@ -466,20 +460,8 @@ impl FishFile {
             }
             .scaled(on),
         };
-        let trailing_edges = if f.trailing_edge_coefficient > 0.0 && rho > 0.0 {
-            vec![TrailingEdge {
-                body: 2,
-                point: [-l2, 0.0],
-                added_mass_per_length: strip_added_mass(
-                    rho,
-                    f.span_m,
-                    1.0,
-                    f.trailing_edge_coefficient,
-                ),
-            }]
-        } else {
-            Vec::new()
-        };
+        let trailing_edges =
+            fin_trailing_edge(2, [-l2, 0.0], rho, f.span_m, f.trailing_edge_coefficient);
         let current = opt.current_m_s.unwrap_or(self.fluid.current_m_s);
         let model = Model {
             bodies: vec![head, plate, tail],

@@ -385,12 +385,7 @@ impl RobotFile {
             0.0,
             10.0,
         )?;
-        check_range(
-            "fin.trailing_edge_coefficient",
-            fin.trailing_edge_coefficient,
-            0.0,
-            10.0,
-        )?;
+        crate::chain::check_trailing_edge(fin.trailing_edge_coefficient)?;
         let s = &self.servo;
         check_positive("servo.no_load_speed_rpm", s.no_load_speed_rpm, 1e5)?;
         check_positive("servo.stall_torque_n_m", s.stall_torque_n_m, 1e4)?;

@@ -29,7 +29,8 @@ fn with_coefficient(name: &str, c: f64) -> Result<Robot, caudal_robots::RobotErr
     Ok(r)
 }
 
-fn edges(r: &Robot) -> Vec<caudal_core::TrailingEdge> {
+/// The model's trailing edges and its number of bodies.
+fn edges(r: &Robot) -> (Vec<caudal_core::TrailingEdge>, usize) {
     let m = r
         .build(&BuildOptions {
             gait: r.gait().clone(),
@@ -38,7 +39,8 @@ fn edges(r: &Robot) -> Vec<caudal_core::TrailingEdge> {
             joint_model: None,
         })
         .expect("builds");
-    m.dynamics.model().trailing_edges.clone()
+    let model = m.dynamics.model();
+    (model.trailing_edges.clone(), model.bodies.len())
 }
 
 #[test]
@@ -49,19 +51,11 @@ fn off_by_default_and_on_the_last_fin_body_when_asked() {
         ("bistable-fish.toml", "tip_span_m"),
     ] {
         let plain = load_robot(&robot_path(name)).expect("loads");
-        assert!(edges(&plain).is_empty(), "{name}: on by default");
+        assert!(edges(&plain).0.is_empty(), "{name}: on by default");
         let r = with_coefficient(name, 1.0).expect("valid");
-        let e = edges(&r);
+        let (e, bodies) = edges(&r);
         assert_eq!(e.len(), 1, "{name}");
-        let m = r
-            .build(&BuildOptions {
-                gait: r.gait().clone(),
-                thrust_test: false,
-                current_m_s: None,
-                joint_model: None,
-            })
-            .expect("builds");
-        assert_eq!(e[0].body, m.dynamics.model().bodies.len() - 1, "{name}");
+        assert_eq!(e[0].body, bodies - 1, "{name}");
         let s = table(name)["fin"][span_key].as_float().expect("span");
         let expected = 0.25 * PI * 1000.0 * s * s;
         assert!(
