@@ -1,5 +1,7 @@
 //! `caudal simulate`: one robot, one gait; a summary table or JSON, and with `--out` the time
 //! series (CSV, Parquet), plots of speed and power, and a strip of body shapes over one beat.
+//! The file's gait can be overridden flag by flag; for the bistable fish `--mode`, `--gamma-m`
+//! and `--delta-l-m` pick the spine path.
 
 use crate::{classify, UserError};
 use anyhow::{Context, Result};
@@ -44,6 +46,15 @@ pub struct Args {
     /// Gait source: cpg (eq. 3.1) or wave (eqs. 2.1–2.3).
     #[arg(long, value_parser = ["cpg", "wave"])]
     gait: Option<String>,
+    /// Bistable fish: monostable arc (eq. 5.5) or bistable path (eqs. 5.19–5.20).
+    #[arg(long, value_parser = ["monostable", "bistable"])]
+    mode: Option<String>,
+    /// Bistable fish: γ of the monostable arc, m.
+    #[arg(long)]
+    gamma_m: Option<f64>,
+    /// Bistable fish: precompression ΔL of the bistable path, m.
+    #[arg(long)]
+    delta_l_m: Option<f64>,
     /// Relative tolerance of the integrator.
     #[arg(long)]
     rtol: Option<f64>,
@@ -72,6 +83,28 @@ pub fn run(a: Args) -> Result<()> {
             gait.kind
         ))
         .into());
+    }
+    let spine_driven = matches!(gait.kind, GaitKind::Monostable | GaitKind::Bistable);
+    if !spine_driven && (a.mode.is_some() || a.gamma_m.is_some() || a.delta_l_m.is_some()) {
+        return Err(UserError(format!(
+            "{} is not a bistable-fish robot (gait.kind = {:?}): --mode, --gamma-m and --delta-l-m do not apply",
+            a.robot.display(),
+            gait.kind
+        ))
+        .into());
+    }
+    if let Some(m) = &a.mode {
+        gait.kind = if m == "bistable" {
+            GaitKind::Bistable
+        } else {
+            GaitKind::Monostable
+        };
+    }
+    if let Some(v) = a.gamma_m {
+        gait.gamma_m = v;
+    }
+    if let Some(v) = a.delta_l_m {
+        gait.delta_l_m = v;
     }
     if let Some(v) = a.amplitude_deg {
         gait.amplitude_deg = v;
@@ -143,6 +176,8 @@ pub fn run(a: Args) -> Result<()> {
         "frequency_hz": gait.frequency_hz,
         "phase_lag_deg": if !matches!(gait.kind, GaitKind::Cpg | GaitKind::Wave) { serde_json::Value::Null } else { json!(gait.phase_lag_deg) },
         "stroke_ratio": gait.stroke_ratio,
+        "gamma_m": if gait.kind == GaitKind::Monostable { json!(gait.gamma_m) } else { serde_json::Value::Null },
+        "delta_l_m": if gait.kind == GaitKind::Bistable { json!(gait.delta_l_m) } else { serde_json::Value::Null },
         "bias_deg": gait.bias_deg,
         "duration_s": out.trajectory.t.last().copied().unwrap_or(0.0),
         "current_m_s": a.current_m_s.unwrap_or(file.fluid().current_m_s),

@@ -214,6 +214,24 @@ impl BistableFile {
 
     /// The spine-end gait for `g`.
     pub fn drive(&self, g: &GaitSpec) -> Result<SpineDrive, RobotError> {
+        // Ranges first: the snap angle below needs a precompression the spine can take.
+        if g.kind == GaitKind::Monostable && g.gamma_m >= self.spine.length_m {
+            return Err(RobotError::field(
+                "gait.gamma_m",
+                g.gamma_m,
+                format!("0 ≤ gamma_m < spine.length_m = {}", self.spine.length_m),
+            ));
+        }
+        if g.kind == GaitKind::Bistable && g.delta_l_m >= 0.5 * self.spine.length_m {
+            return Err(RobotError::field(
+                "gait.delta_l_m",
+                g.delta_l_m,
+                format!(
+                    "0 ≤ delta_l_m < spine.length_m / 2 = {}",
+                    0.5 * self.spine.length_m
+                ),
+            ));
+        }
         let (mode, amplitude) = match g.kind {
             GaitKind::Monostable => (
                 SpineMode::Monostable { gamma: g.gamma_m },
@@ -234,23 +252,6 @@ impl BistableFile {
                 })
             }
         };
-        if g.kind == GaitKind::Monostable && g.gamma_m >= self.spine.length_m {
-            return Err(RobotError::field(
-                "gait.gamma_m",
-                g.gamma_m,
-                format!("0 ≤ gamma_m < spine.length_m = {}", self.spine.length_m),
-            ));
-        }
-        if g.kind == GaitKind::Bistable && g.delta_l_m >= 0.5 * self.spine.length_m {
-            return Err(RobotError::field(
-                "gait.delta_l_m",
-                g.delta_l_m,
-                format!(
-                    "0 ≤ delta_l_m < spine.length_m / 2 = {}",
-                    0.5 * self.spine.length_m
-                ),
-            ));
-        }
         Ok(SpineDrive {
             origin: [-self.head.cm_to_mechanism_m, 0.0],
             d1: self.mechanism.spine_offset_m,
