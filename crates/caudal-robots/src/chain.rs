@@ -57,6 +57,10 @@ pub struct RobotModel {
     pub fin_first_body: usize,
 }
 
+/// Largest relative tolerance used with the servo joint model: at 1e-3 the tadpole's speed and
+/// power agree with a 1e-6 run to four digits; at the prescribed joints' 0.05 they do not.
+pub const SERVO_RTOL: f64 = 1e-3;
+
 /// Lighthill's trailing edge at `point` of `body` (the last fin body) with edge span `span`,
 /// when `coefficient > 0` and there is water; the fin key is `fin.trailing_edge_coefficient`.
 pub(crate) fn fin_trailing_edge(
@@ -366,7 +370,13 @@ pub fn build(f: &RobotFile, opt: &BuildOptions) -> Result<RobotModel, RobotError
             q0[c] = *rest;
         }
     }
-    let sim = f.simulation.options();
+    let mut sim = f.simulation.options();
+    if joint_model == JointModel::Servo {
+        // Position loops on light links are stiff; the loose tolerance that suits prescribed
+        // joints lets their error grow (docs/assumptions.md, "Joints, servos, power").
+        sim.rtol = sim.rtol.min(SERVO_RTOL);
+        sim.atol = sim.atol.min(SERVO_RTOL * 1e-2);
+    }
     Ok(RobotModel {
         dynamics,
         gait,

@@ -2,6 +2,7 @@
 //! in vacuum, mirror symmetry, zero amplitude, step refinement. No remembered numbers.
 
 use caudal_core::{summarize, Cpg, Gait, MetricInputs, SimOptions, Simulator, Summary};
+use caudal_robots::spec::JointModel;
 use caudal_robots::{build, load, BuildOptions, GaitSpec, RobotFile, RobotModel};
 use std::path::Path;
 
@@ -83,6 +84,33 @@ fn vacuum_beating_tail_keeps_total_momentum() {
         errs[1] < 0.1 * errs[0],
         "drift must shrink with the tolerance: {errs:?}"
     );
+}
+
+#[test]
+fn vacuum_servo_driven_tail_keeps_total_momentum() {
+    // The servo joints are torque-driven coordinates: their torques are internal too.
+    let mut f = robot(3);
+    f.fluid.density_kg_m3 = 0.0;
+    let m = build(
+        &f,
+        &BuildOptions {
+            gait: gait(40.0, 2.0, 30.0, 0.0),
+            thrust_test: false,
+            current_m_s: None,
+            joint_model: Some(JointModel::Servo),
+        },
+    )
+    .expect("builds");
+    let (_, sim, tr) = run(m, &opts(2.0, 1e-8));
+    let moved = tr.yaw.iter().fold(0.0f64, |a, &y| a.max(y.abs()));
+    assert!(
+        moved > 1e-3,
+        "head yaw should respond to the tail, max {moved}"
+    );
+    let d = sim.dynamics();
+    let (p, h) = (d.linear_momentum(), d.angular_momentum());
+    let err = p[0].abs().max(p[1].abs()).max(h.abs());
+    assert!(err < 1e-6, "momentum drift {p:?} {h}");
 }
 
 #[test]
