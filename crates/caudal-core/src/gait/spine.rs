@@ -207,8 +207,24 @@ impl Gait for ServoSpine {
         d[..2].copy_from_slice(&w);
     }
     fn commands(&self, t: f64, state: &[f64], out: &mut [JointCommand]) {
-        let phi = [state[0], state[1]];
         let w = self.rates(t, state);
+        self.commands_at(t, state, w, out);
+    }
+    fn period(&self) -> f64 {
+        self.drive.period()
+    }
+    fn evaluate(&self, t: f64, state: &[f64], out: &mut [JointCommand], d: &mut [f64]) {
+        // One set of servo speeds serves both the commands and the state derivative.
+        let w = self.rates(t, state);
+        self.commands_at(t, state, w, out);
+        d[..2].copy_from_slice(&w);
+    }
+}
+
+impl ServoSpine {
+    /// E's position and velocity in the head frame for servo angles `state` moving at `w`.
+    fn commands_at(&self, t: f64, state: &[f64], w: [f64; 2], out: &mut [JointCommand]) {
+        let phi = [state[0], state[1]];
         let p = self.end_point(t, phi);
         // E's velocity along the servo motion, by a central difference of the kinematics.
         let h = 1e-7;
@@ -227,9 +243,6 @@ impl Gait for ServoSpine {
             rate: -v[1],
             accel: 0.0,
         };
-    }
-    fn period(&self) -> f64 {
-        self.drive.period()
     }
 }
 
