@@ -315,9 +315,32 @@ impl Data {
         )))
     }
 
-    /// Swept-parameter columns other than `plotted` and the `--where` ones that take more than
-    /// one value among the selected rows.
+    /// Swept-parameter columns other than `plotted` and the `--where` ones that the reducer
+    /// really reduces over: they take more than one value among rows that share the plotted
+    /// coordinates (a time series, one row per time, reduces over nothing).
     fn reduced_over(&self, plotted: &[&str]) -> Vec<String> {
+        let keys: Vec<&[f64]> = plotted
+            .iter()
+            .filter_map(|p| self.frame.table.column(p))
+            .collect();
+        let mut rows = self.rows.clone();
+        let key_cmp = |a: &usize, b: &usize| {
+            keys.iter()
+                .map(|k| k[*a].total_cmp(&k[*b]))
+                .find(|o| o.is_ne())
+                .unwrap_or(std::cmp::Ordering::Equal)
+        };
+        rows.sort_by(key_cmp);
+        // Groups of rows with the same plotted coordinates.
+        let mut groups: Vec<&[usize]> = Vec::new();
+        let mut start = 0;
+        for i in 1..=rows.len() {
+            let split = i == rows.len() || !keys.iter().all(|k| same(k[rows[i]], k[rows[start]]));
+            if split {
+                groups.push(&rows[start..i]);
+                start = i;
+            }
+        }
         self.frame
             .table
             .columns
@@ -328,7 +351,11 @@ impl Data {
                     && !plotted.contains(&c.name.as_str())
                     && !self.fixed_cols.contains(&c.name)
             })
-            .filter(|c| distinct(self.rows.iter().map(|&r| c.values[r])).len() > 1)
+            .filter(|c| {
+                groups
+                    .iter()
+                    .any(|g| g.len() > 1 && distinct(g.iter().map(|&r| c.values[r])).len() > 1)
+            })
             .map(|c| c.name.clone())
             .collect()
     }
@@ -338,7 +365,9 @@ impl Data {
     fn title(&self, z: &str, plotted: &[&str], reduce: Reduce) -> String {
         let mut parts = vec![label(z)];
         let over = self.reduced_over(plotted);
-        if !over.is_empty() {
+        if over.len() > 4 {
+            parts.push(format!("{} over {} columns", reduce.name(), over.len()));
+        } else if !over.is_empty() {
             let names: Vec<String> = over.iter().map(|c| name_and_unit(c).0).collect();
             parts.push(format!("{} over {}", reduce.name(), names.join(", ")));
         }
