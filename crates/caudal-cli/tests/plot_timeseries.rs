@@ -1,7 +1,7 @@
 //! Regression: `caudal plot` of a time series (`simulate --out`'s timeseries.csv) titled its
 //! line plot "max over" every other column — dozens of joint angles, past the image's edge —
 //! although one row per time reduces over nothing. The title now names only columns that
-//! vary among rows sharing the plotted coordinates.
+//! vary among rows sharing the plotted coordinates, and so long a series carries no markers.
 
 use caudal_io::{write_csv_frame, Frame, Table};
 use std::path::Path;

@@ -1095,9 +1095,14 @@ const XY_BOTTOM: f64 = 60.0;
 /// Radius in pixels of the point markers of [`plot_xy`].
 const MARKER_RADIUS: f64 = 3.5;
 
+/// Series with more points than this are drawn as lines only (a time series), since markers
+/// would merge into a band.
+const MARKER_MAX_POINTS: usize = 120;
+
 /// A line plot of y against x where each series has its own (possibly non-uniform) x values,
 /// e.g. a metric against a swept parameter, one line per value of another parameter. Each
-/// finite point is marked with a circle (`class="marker"`) and consecutive finite points are
+/// finite point is marked with a circle (`class="marker"`; not on series of more than 120
+/// points, such as time series) and consecutive finite points are
 /// joined (a non-finite point breaks the line); a legend is shown when there are two or more
 /// series. Both axes span the finite points, the y axis widened to nice tick values.
 ///
@@ -1228,7 +1233,8 @@ fn render_xy(title: &str, x_label: &str, y_label: &str, series: &[XySeries]) -> 
                 .map(|(&x, &y)| (x.is_finite() && y.is_finite()).then(|| (xs.map(x), ys.map(y))))
                 .collect();
         svg.broken_line(px_points.iter().copied(), colour, 1.5);
-        for (x, y) in px_points.iter().flatten() {
+        let marked = px_points.len() <= MARKER_MAX_POINTS;
+        for (x, y) in px_points.iter().flatten().filter(|_| marked) {
             svg.circle(
                 *x,
                 *y,
