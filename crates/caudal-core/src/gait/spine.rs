@@ -166,18 +166,21 @@ impl ServoSpine {
         Some([a, b])
     }
 
-    /// Servo speeds for the servo angles `phi` at `t`.
+    /// Servo speeds for the servo angles `phi` at `t`: the command's own rate (exact, from the
+    /// five-bar's velocity kinematics) plus the loop's correction, clipped to the no-load speed.
     pub fn rates(&self, t: f64, phi: &[f64]) -> [f64; 2] {
-        let h = 1e-6 / self.drive.frequency.max(1e-3);
-        let (Some(c), Some(ca), Some(cb)) =
-            (self.command(t), self.command(t - h), self.command(t + h))
-        else {
+        let (p, v) = self.drive.point(t);
+        let (Ok((c0, c1)), Ok((_, feed))) = (
+            self.mechanism.inverse(p),
+            self.mechanism.statics(p, v, [0.0; 2]),
+        ) else {
             return [0.0; 2];
         };
+        let c = [c0, c1];
         let mut w = [0.0; 2];
         for i in 0..2 {
-            let feed = (cb[i] - ca[i]) / (2.0 * h);
-            w[i] = (feed + self.bandwidth * (c[i] - phi[i])).clamp(-self.max_rate, self.max_rate);
+            w[i] =
+                (feed[i] + self.bandwidth * (c[i] - phi[i])).clamp(-self.max_rate, self.max_rate);
         }
         w
     }
