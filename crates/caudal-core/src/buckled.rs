@@ -851,23 +851,7 @@ impl PinnedElastica {
         u[0] = theta0;
         u[5] = 1.0;
         for _ in 0..n {
-            let k1 = f(&u);
-            let mut t = u;
-            for j in 0..13 {
-                t[j] = u[j] + 0.5 * h * k1[j];
-            }
-            let k2 = f(&t);
-            for j in 0..13 {
-                t[j] = u[j] + 0.5 * h * k2[j];
-            }
-            let k3 = f(&t);
-            for j in 0..13 {
-                t[j] = u[j] + h * k3[j];
-            }
-            let k4 = f(&t);
-            for j in 0..13 {
-                u[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
-            }
+            crate::ode::rk4_step(|_, u| f(u), 0.0, &mut u, h);
         }
         Shot {
             theta: u[0],
@@ -1133,13 +1117,7 @@ impl PinnedElastica {
         let mut pts = vec![[0.0, 0.0]];
         for _ in 0..n {
             for _ in 0..sub {
-                let k1 = f(u);
-                let k2 = f(std::array::from_fn(|j| u[j] + 0.5 * h * k1[j]));
-                let k3 = f(std::array::from_fn(|j| u[j] + 0.5 * h * k2[j]));
-                let k4 = f(std::array::from_fn(|j| u[j] + h * k3[j]));
-                for j in 0..4 {
-                    u[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
-                }
+                crate::ode::rk4_step(|_, u| f(*u), 0.0, &mut u, h);
             }
             pts.push([u[2], u[3]]);
         }

@@ -297,23 +297,7 @@ fn shoot(n: usize, f: [f64; 2], k0: f64, mut shape: Option<(&mut Vec<[f64; 2]>, 
     };
     push(0, &u, &mut next_sample);
     for i in 0..n {
-        let k1 = rhs(&u);
-        let mut t = u;
-        for j in 0..7 {
-            t[j] = u[j] + 0.5 * h * k1[j];
-        }
-        let k2 = rhs(&t);
-        for j in 0..7 {
-            t[j] = u[j] + 0.5 * h * k2[j];
-        }
-        let k3 = rhs(&t);
-        for j in 0..7 {
-            t[j] = u[j] + h * k3[j];
-        }
-        let k4 = rhs(&t);
-        for j in 0..7 {
-            u[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
-        }
+        crate::ode::rk4_step(|_, u| rhs(u), 0.0, &mut u, h);
         push(i + 1, &u, &mut next_sample);
     }
     Shot {

@@ -9,7 +9,9 @@
 //! - [`mechanism`]: the five-bar parallel mechanism (eqs. 4.8–4.13);
 //! - [`beam`]: cantilever and pseudo-rigid-body models of a leaf-spring tail (eqs. 4.1–4.16);
 //! - [`gait`]: the CPG of eq. (3.1) and the travelling wave of eqs. (2.1)–(2.3);
-//! - [`sim`]: the stiff (Rosenbrock-W) integrator and uniform sampling;
+//! - [`sim`]: the steppable simulator: stiff (Rosenbrock-W) methods behind a trait, uniform
+//!   sampling, observers, steering between steps;
+//! - [`ode`]: the classical RK4 step shared by the non-stiff integrations;
 //! - [`metrics`]: steady speed, power (3.26), CoT (3.24, 4.35), stride, turning, thrust.
 //!
 //! Robots are assembled from files by the `caudal-robots` crate; this crate only knows bodies.
@@ -25,14 +27,21 @@ pub mod linalg;
 pub mod mechanism;
 pub mod metrics;
 pub mod multibody;
+pub mod ode;
 pub mod sim;
 
 pub use actuator::Servo;
-pub use gait::{Cpg, CpgParams, Gait, ServoSpine, SpineDrive, SpineMode, Stroke, TravellingWave};
+pub use gait::{
+    Command, Cpg, CpgParams, Direct, Gait, ServoSpine, SpineDrive, SpineMode, SteerError, Stroke,
+    TravellingWave,
+};
 pub use hydro::BodyFluid;
 pub use metrics::{summarize, MetricInputs, Summary};
 pub use multibody::{
     BaseMode, Body, Coord, Dynamics, Joint, JointCommand, Model, ModelError, PointLoad, Tether,
     TrailingEdge,
 };
-pub use sim::{Actuator, SimError, SimOptions, Simulator, SolverStats, Trajectory, Transmission};
+pub use sim::{
+    Actuator, Checkpoint, Flow, Method, MethodKind, Observation, Observer, Recorder, SimError,
+    SimOptions, Simulator, SolverStats, StepOutcome, Stop, Trajectory, Transmission,
+};

@@ -7,7 +7,7 @@
 //! Phase biases follow a posterior lag: Γᵢ,ᵢ₊₁ = −ξ, Γᵢ₊₁,ᵢ = +ξ, so joint i+1 lags joint i by ξ.
 //! Amplitudes are in radians, so the coupling term `Cᵢⱼ aⱼ` is in rad/s per rad.
 
-use super::Gait;
+use super::{Command, Gait, SteerError};
 use crate::multibody::JointCommand;
 use std::f64::consts::TAU;
 
@@ -38,6 +38,13 @@ pub struct Cpg {
     initial_phase: Vec<f64>,
     /// Initial amplitudes and biases; default zero (a smooth start).
     initial_ab: Vec<(f64, f64)>,
+    /// Which oscillators a [`Command::Amplitude`] / [`Command::Bias`] sets.
+    amplitude_role: Vec<bool>,
+    bias_role: Vec<bool>,
+    /// Largest |bias| + amplitude per oscillator (its joint's range), rad.
+    reach: Vec<f64>,
+    /// Highest frequency a command may set, Hz.
+    max_frequency: f64,
 }
 
 impl Cpg {
@@ -48,8 +55,31 @@ impl Cpg {
         Self {
             initial_ab: vec![(0.0, 0.0); n],
             initial_phase,
+            amplitude_role: vec![true; n],
+            bias_role: vec![true; n],
+            reach: vec![f64::INFINITY; n],
+            max_frequency: f64::INFINITY,
             p,
         }
+    }
+    /// Which oscillators undulate (take [`Command::Amplitude`]) and which hold the bias (take
+    /// [`Command::Bias`]); default: all of both.
+    pub fn with_roles(mut self, amplitude: Vec<bool>, bias: Vec<bool>) -> Self {
+        let n = self.n();
+        if amplitude.len() == n && bias.len() == n {
+            self.amplitude_role = amplitude;
+            self.bias_role = bias;
+        }
+        self
+    }
+    /// Limits a command must respect: `|bias| + amplitude ≤ reach[i]` per joint (rad) and
+    /// `frequency ≤ max_frequency` (Hz); default: none.
+    pub fn with_limits(mut self, reach: Vec<f64>, max_frequency: f64) -> Self {
+        if reach.len() == self.n() {
+            self.reach = reach;
+        }
+        self.max_frequency = max_frequency;
+        self
     }
     /// Start from the given phases (e.g. random, to test locking).
     pub fn with_initial_phases(mut self, phases: Vec<f64>) -> Self {
@@ -141,6 +171,94 @@ impl Gait for Cpg {
     }
     fn period(&self) -> f64 {
         1.0 / self.p.frequency
+    }
+    fn steer(&mut self, _t: f64, c: &Command) -> Result<(), SteerError> {
+        let n = self.n();
+        let mut amplitude = self.p.amplitude.clone();
+        let mut bias = self.p.bias.clone();
+        let mut p = self.p.clone();
+        let per_joint = |field: &'static str, v: &[f64]| {
+            if v.len() == n {
+                Ok(())
+            } else {
+                Err(SteerError::WrongLength {
+                    field,
+                    expected: n,
+                    got: v.len(),
+                })
+            }
+        };
+        match c {
+            Command::Amplitude(a) => {
+                for i in 0..n {
+                    if self.amplitude_role[i] {
+                        amplitude[i] = *a;
+                    }
+                }
+            }
+            Command::Bias(b) => {
+                for i in 0..n {
+                    if self.bias_role[i] {
+                        bias[i] = *b;
+                    }
+                }
+            }
+            Command::Amplitudes(v) => {
+                per_joint("amplitudes", v)?;
+                amplitude.copy_from_slice(v);
+            }
+            Command::Biases(v) => {
+                per_joint("biases", v)?;
+                bias.copy_from_slice(v);
+            }
+            Command::Frequency(f) => {
+                if !(f.is_finite() && *f > 0.0 && *f <= self.max_frequency) {
+                    return Err(SteerError::OutOfRange {
+                        field: "frequency_hz".into(),
+                        value: *f,
+                        allowed: format!("0 < f ≤ {} Hz", self.max_frequency),
+                    });
+                }
+                p.frequency = *f;
+            }
+            Command::PhaseLag(x) => {
+                if !(x.is_finite() && x.abs() <= TAU) {
+                    return Err(SteerError::OutOfRange {
+                        field: "phase_lag_deg".into(),
+                        value: x.to_degrees(),
+                        allowed: "−360° … 360°".into(),
+                    });
+                }
+                p.phase_lag = *x;
+            }
+            Command::JointTargets(_) => {
+                return Err(SteerError::Unsupported {
+                    gait: "the CPG",
+                    command: c.name(),
+                })
+            }
+        }
+        for i in 0..n {
+            let (a, b) = (amplitude[i], bias[i]);
+            if !(a.is_finite() && a >= 0.0) {
+                return Err(SteerError::OutOfRange {
+                    field: format!("amplitude_deg of joint {}", i + 1),
+                    value: a.to_degrees(),
+                    allowed: "≥ 0".into(),
+                });
+            }
+            if !b.is_finite() || a + b.abs() > self.reach[i] + 1e-12 {
+                return Err(SteerError::OutOfRange {
+                    field: format!("|bias| + amplitude of joint {}, degrees", i + 1),
+                    value: (a + b.abs()).to_degrees(),
+                    allowed: format!("≤ {:.1}° (the joint's range)", self.reach[i].to_degrees()),
+                });
+            }
+        }
+        p.amplitude = amplitude;
+        p.bias = bias;
+        self.p = p;
+        Ok(())
     }
     fn evaluate(&self, _t: f64, s: &[f64], out: &mut [JointCommand], d: &mut [f64]) {
         let n = self.n();

@@ -347,19 +347,7 @@ mod servo_tests {
         for k in 0..steps {
             let t = k as f64 * dt;
             out.push((t, phi, g.command(t).unwrap()));
-            let k1 = f(t, phi);
-            let k2 = f(
-                t + 0.5 * dt,
-                [phi[0] + 0.5 * dt * k1[0], phi[1] + 0.5 * dt * k1[1]],
-            );
-            let k3 = f(
-                t + 0.5 * dt,
-                [phi[0] + 0.5 * dt * k2[0], phi[1] + 0.5 * dt * k2[1]],
-            );
-            let k4 = f(t + dt, [phi[0] + dt * k3[0], phi[1] + dt * k3[1]]);
-            for i in 0..2 {
-                phi[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-            }
+            crate::ode::rk4_step(|t, p| f(t, *p), t, &mut phi, dt);
         }
         out
     }

@@ -6,7 +6,7 @@
 //! half the rest; `r = 1` is exactly eq. (4.9). Angle and rate stay continuous; the
 //! acceleration jumps at the stroke ends when `r ≠ 1`.
 
-use super::Gait;
+use super::{Command, Gait, SteerError};
 use crate::multibody::JointCommand;
 use std::f64::consts::TAU;
 
@@ -71,6 +71,28 @@ impl Gait for Stroke {
     fn period(&self) -> f64 {
         1.0 / self.frequency
     }
+    /// Only the frequency can change, with the phase carried on (`phase0` absorbs the
+    /// change); a new amplitude or bias would jump the prescribed joint.
+    fn steer(&mut self, t: f64, c: &Command) -> Result<(), SteerError> {
+        match c {
+            Command::Frequency(f) => {
+                if !(f.is_finite() && *f > 0.0) {
+                    return Err(SteerError::OutOfRange {
+                        field: "frequency_hz".into(),
+                        value: *f,
+                        allowed: "> 0".into(),
+                    });
+                }
+                self.phase0 += (self.frequency - f) * t;
+                self.frequency = *f;
+                Ok(())
+            }
+            _ => Err(SteerError::Unsupported {
+                gait: "the stroke gait (its angle would jump)",
+                command: c.name(),
+            }),
+        }
+    }
 }
 
 #[cfg(test)]
@@ -85,6 +107,18 @@ mod tests {
             speed_ratio: r,
             phase0: 0.0,
         }
+    }
+
+    #[test]
+    fn a_new_frequency_keeps_the_angle_continuous() {
+        let mut g = stroke(2.0);
+        let t = 0.37;
+        let before = g.at(t);
+        g.steer(t, &Command::Frequency(3.1)).unwrap();
+        let after = g.at(t);
+        assert!((before.angle - after.angle).abs() < 1e-12);
+        assert!(g.steer(t, &Command::Bias(0.2)).is_err());
+        assert_eq!(g.frequency, 3.1);
     }
 
     #[test]
