@@ -171,6 +171,7 @@ pub fn run(a: Args) -> Result<()> {
             GaitKind::Stroke => "stroke",
             GaitKind::Monostable => "monostable",
             GaitKind::Bistable => "bistable",
+            GaitKind::Direct => "direct",
         },
         "amplitude_deg": gait.amplitude_deg,
         "frequency_hz": gait.frequency_hz,

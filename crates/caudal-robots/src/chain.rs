@@ -13,8 +13,8 @@ use crate::gait::{GaitKind, GaitSpec};
 use crate::spec::{AddedMassBasis, JointModel, LinkRole, RobotFile};
 use caudal_core::hydro::{drag_factor, lamb_k_oblate, strip_added_mass};
 use caudal_core::{
-    Actuator, BaseMode, Body, BodyFluid, Cpg, CpgParams, Dynamics, Gait, Joint, Model, Servo,
-    SimOptions, TrailingEdge, Transmission, TravellingWave,
+    Actuator, BaseMode, Body, BodyFluid, Cpg, CpgParams, Direct, Dynamics, Gait, Joint, Model,
+    Servo, SimOptions, TrailingEdge, Transmission, TravellingWave,
 };
 use std::f64::consts::{PI, TAU};
 
@@ -122,15 +122,20 @@ pub(crate) fn strip_hinge_stiffness(
     youngs_modulus * span(s_mid) * t.powi(3) / 12.0 / lump // eq. (3.19)
 }
 
+/// Range of each link's joint, rad.
+fn link_reach(f: &RobotFile) -> Vec<f64> {
+    f.links.iter().map(|l| l.range_deg.to_radians()).collect()
+}
+
 /// Build the model of a chain robot.
 pub fn build(f: &RobotFile, opt: &BuildOptions) -> Result<RobotModel, RobotError> {
     let g = &opt.gait;
     g.validate("gait")?;
-    if !matches!(g.kind, GaitKind::Cpg | GaitKind::Wave) {
+    if !matches!(g.kind, GaitKind::Cpg | GaitKind::Wave | GaitKind::Direct) {
         return Err(RobotError::Field {
             field: "gait.kind".into(),
             value: format!("{:?}", g.kind).to_lowercase(),
-            allowed: "cpg or wave for a chain robot (stroke drives the stiffness fish, monostable and bistable the spine of the bistable fish)".into(),
+            allowed: "cpg, wave or direct for a chain robot (stroke drives the stiffness fish, monostable and bistable the spine of the bistable fish)".into(),
         });
     }
     let mut warnings = Vec::new();
@@ -336,16 +341,26 @@ pub fn build(f: &RobotFile, opt: &BuildOptions) -> Result<RobotModel, RobotError
     let dynamics = Dynamics::new(model)?;
     let gait: Box<dyn Gait> = match g.kind {
         GaitKind::Cpg | GaitKind::Stroke | GaitKind::Monostable | GaitKind::Bistable => {
-            Box::new(Cpg::new(CpgParams {
-                frequency: g.frequency_hz,
-                amplitude: amplitudes,
-                bias: biases,
-                phase_lag: g.phase_lag_deg.to_radians(),
-                coupling: g.coupling_per_s,
-                lambda_amplitude: g.lambda_amplitude_per_s,
-                lambda_bias: g.lambda_bias_per_s,
-            }))
+            // Steering (amplitude, bias) acts on the joints of each role, within their ranges.
+            let roles = |r: LinkRole| f.links.iter().map(|l| l.role == r).collect();
+            Box::new(
+                Cpg::new(CpgParams {
+                    frequency: g.frequency_hz,
+                    amplitude: amplitudes,
+                    bias: biases,
+                    phase_lag: g.phase_lag_deg.to_radians(),
+                    coupling: g.coupling_per_s,
+                    lambda_amplitude: g.lambda_amplitude_per_s,
+                    lambda_bias: g.lambda_bias_per_s,
+                })
+                .with_roles(roles(LinkRole::Undulate), roles(LinkRole::Bias))
+                .with_limits(link_reach(f), f.servo.max_frequency_hz),
+            )
         }
+        GaitKind::Direct => Box::new(
+            Direct::new(biases, g.lambda_bias_per_s, 1.0 / g.frequency_hz)
+                .with_limits(link_reach(f)),
+        ),
         GaitKind::Wave => Box::new(TravellingWave {
             c1: g.wave_c1,
             c2: g.wave_c2_per_m,

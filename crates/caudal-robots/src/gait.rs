@@ -20,6 +20,11 @@ pub enum GaitKind {
     Monostable,
     /// Spine end on the bistable path of eqs. (5.19)–(5.20) (`delta_l_m`).
     Bistable,
+    /// Joint targets set between steps by a controller (the steppable engine's
+    /// `Command::JointTargets`), followed through a critically damped filter of gain
+    /// `lambda_bias_per_s`; the bias joint starts at `bias_deg`, the others at 0;
+    /// `frequency_hz` sets the sample grid (chain robots).
+    Direct,
 }
 
 /// Gait parameters.

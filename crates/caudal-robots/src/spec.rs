@@ -262,6 +262,7 @@ impl SimulationSpec {
             samples_per_cycle: self.samples_per_cycle,
             max_step: None,
             shape_cycles: 1.0,
+            ..Default::default()
         }
     }
 }

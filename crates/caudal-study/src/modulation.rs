@@ -468,6 +468,7 @@ pub fn run_protocol(
                 .unwrap_or(model.sim.samples_per_cycle),
             max_step: model.sim.max_step,
             shape_cycles: 0.0,
+            ..model.sim.clone()
         };
         let base = FishFile::stroke(&gait);
         let mut reached = x_now >= targets[k];

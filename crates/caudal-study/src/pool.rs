@@ -671,6 +671,7 @@ pub fn gait_kind_name(k: GaitKind) -> &'static str {
         GaitKind::Stroke => "stroke",
         GaitKind::Monostable => "monostable",
         GaitKind::Bistable => "bistable",
+        GaitKind::Direct => "direct",
     }
 }
 
