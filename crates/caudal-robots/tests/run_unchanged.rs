@@ -1,0 +1,81 @@
+//! `Simulator::run` became a loop over the steppable engine in issue 12; it must give the
+//! trajectories it gave before, bit for bit, for every bundled robot (1 s with each file's own
+//! gait and settings, and tail N3 on the rig and with servo joints). The fixture holds, per
+//! series, the bit patterns of the sum and of the last sample, and the solver statistics, as
+//! the engine before issue 12 produced them (same code as `digest` below).
+
+use caudal_core::Simulator;
+use caudal_robots::spec::JointModel;
+use caudal_robots::{load_robot, BuildOptions};
+use std::path::Path;
+
+fn digest(name: &str, rig: bool, jm: Option<JointModel>) -> String {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots");
+    let r = load_robot(&dir.join(name)).expect("bundled robot");
+    let m = r
+        .build(&BuildOptions {
+            gait: r.gait().clone(),
+            thrust_test: rig,
+            current_m_s: None,
+            joint_model: jm,
+        })
+        .expect("build");
+    let mut opt = m.sim.clone();
+    opt.duration = 1.0;
+    let mut sim = Simulator::new(m.dynamics, m.gait, m.actuators).expect("sim");
+    let tr = sim.run(&m.q0, &m.v0, &opt).expect("run");
+    let mut line = format!(
+        "{name} rig={rig} servo={} n={} steps={} rejected={} rhs={} fact={}",
+        jm.is_some(),
+        tr.t.len(),
+        tr.stats.steps,
+        tr.stats.rejected,
+        tr.stats.rhs_evals,
+        tr.stats.factorizations
+    );
+    let series: [(&str, &Vec<f64>); 11] = [
+        ("t", &tr.t),
+        ("x", &tr.x),
+        ("y", &tr.y),
+        ("yaw", &tr.yaw),
+        ("u", &tr.u),
+        ("v", &tr.v),
+        ("r", &tr.yaw_rate),
+        ("p", &tr.power),
+        ("pe", &tr.electrical_power),
+        ("thrust", &tr.thrust),
+        ("tip", &tr.tip_lateral),
+    ];
+    for (k, s) in series {
+        let sum: f64 = s.iter().sum();
+        let last = s.last().expect("samples");
+        line += &format!(" {k}={:016x}/{:016x}", sum.to_bits(), last.to_bits());
+    }
+    let ja: f64 = tr.joint_angle.iter().flatten().sum();
+    let jt: f64 = tr.joint_torque.iter().flatten().sum();
+    let q: f64 = tr.quad.iter().flatten().sum();
+    line += &format!(
+        " ja={:016x} jt={:016x} quad={:016x} shapes={}",
+        ja.to_bits(),
+        jt.to_bits(),
+        q.to_bits(),
+        tr.shapes.len()
+    );
+    line
+}
+
+#[test]
+fn run_gives_the_trajectories_of_before_the_steppable_engine_bit_for_bit() {
+    let fixture = include_str!("fixtures/trajectories_before_issue12.txt");
+    let mut checked = 0;
+    for want in fixture.lines().filter(|l| !l.trim().is_empty()) {
+        let mut words = want.split_whitespace();
+        let name = words.next().expect("robot");
+        let rig = words.next() == Some("rig=true");
+        let servo = words.next() == Some("servo=true");
+        let got = digest(name, rig, servo.then_some(JointModel::Servo));
+        assert_eq!(got, want, "{name} rig={rig} servo={servo}");
+        checked += 1;
+    }
+    assert_eq!(checked, 9, "every bundled robot and the two N3 variants");
+}
