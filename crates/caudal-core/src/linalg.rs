@@ -153,6 +153,8 @@ pub fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
 /// In-place LU factorisation with partial pivoting of a row-major `n × n` matrix; `false`
 /// when singular.
 pub fn lu_factor(a: &mut [f64], piv: &mut [usize], n: usize) -> bool {
+    let a = &mut a[..n * n];
+    let piv = &mut piv[..n];
     for k in 0..n {
         let mut p = k;
         for i in k + 1..n {
@@ -171,35 +173,42 @@ pub fn lu_factor(a: &mut [f64], piv: &mut [usize], n: usize) -> bool {
             return false;
         }
         let inv = 1.0 / d;
-        for i in k + 1..n {
-            let f = a[i * n + k] * inv;
-            a[i * n + k] = f;
-            for j in k + 1..n {
-                a[i * n + j] -= f * a[k * n + j];
+        // Rows below k against row k, as contiguous slices (same operations, no index checks).
+        let (upper, lower) = a.split_at_mut((k + 1) * n);
+        let row_k = &upper[k * n + k + 1..(k + 1) * n];
+        for row_i in lower.chunks_exact_mut(n) {
+            let f = row_i[k] * inv;
+            row_i[k] = f;
+            for (x, &r) in row_i[k + 1..].iter_mut().zip(row_k) {
+                *x -= f * r;
             }
         }
     }
     true
 }
 
-/// Solve with [`lu_factor`]'s output.
+/// Solve `A x = b` in place with the factor and pivots of [`lu_factor`].
 pub fn lu_solve(a: &[f64], piv: &[usize], n: usize, b: &mut [f64]) {
+    let a = &a[..n * n];
+    let b = &mut b[..n];
     for k in 0..n {
         b.swap(k, piv[k]);
     }
-    for i in 0..n {
+    for i in 1..n {
+        let row = &a[i * n..i * n + i];
         let mut s = b[i];
-        for j in 0..i {
-            s -= a[i * n + j] * b[j];
+        for (&l, &x) in row.iter().zip(&b[..i]) {
+            s -= l * x;
         }
         b[i] = s;
     }
     for i in (0..n).rev() {
+        let row = &a[i * n..(i + 1) * n];
         let mut s = b[i];
-        for j in i + 1..n {
-            s -= a[i * n + j] * b[j];
+        for (&u, &x) in row[i + 1..].iter().zip(&b[i + 1..]) {
+            s -= u * x;
         }
-        b[i] = s / a[i * n + i];
+        b[i] = s / row[i];
     }
 }
 

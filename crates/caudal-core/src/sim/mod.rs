@@ -349,14 +349,17 @@ impl<G: Gait> StageSystem for System<G> {
     /// Solve `(I − γh W) k = r` in place (`r` in `kk`), with the stage matrix of this step.
     fn stage_solve(&mut self, kk: &mut [f64], gh: f64) {
         let nd = self.nd;
-        let (m_n, tmp, dynamics) = (&self.m_n, &mut self.tmp, &self.dynamics);
+        let (m_n, tmp, dynamics) = (&self.m_n[..nd * nd], &mut self.tmp[..nd], &self.dynamics);
+        let (kq, kv) = kk[..2 * nd].split_at(nd);
+        let k_diag = &dynamics.k_diag[..nd];
         // rhs_v = M_n r_v − γh K r_q.
         for i in 0..nd {
+            let row = &m_n[i * nd..(i + 1) * nd];
             let mut s = 0.0;
             for j in 0..nd {
-                s += m_n[i * nd + j] * kk[nd + j];
+                s += row[j] * kv[j];
             }
-            tmp[i] = s - gh * dynamics.k_diag[i] * kk[i];
+            tmp[i] = s - gh * k_diag[i] * kq[i];
         }
         if dynamics.model().base == BaseMode::Floating {
             for i in 0..nd {
