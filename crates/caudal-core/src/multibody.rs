@@ -1075,6 +1075,44 @@ impl Dynamics {
         &self.mass
     }
 
+    /// Generalised load vector `g(q, q̇, t)` of the last assembly (`M q̈ = g`): projected fluid,
+    /// external, tether and joint loads minus the bias inertia.
+    pub fn generalized_force(&self) -> &[f64] {
+        &self.force
+    }
+
+    /// Diagonal stiffness of each coordinate in the stage matrix: a spring's `k`, a servo's
+    /// `kp`, zero for the head pose (per coordinate, in [`Dynamics::coords`] order).
+    pub fn joint_stiffness(&self) -> &[f64] {
+        &self.k_diag
+    }
+
+    /// Diagonal damping of each coordinate in the stage matrix: a spring's `c`, a servo's
+    /// `kd`, zero for the head pose.
+    pub fn joint_damping(&self) -> &[f64] {
+        &self.c_diag
+    }
+
+    /// Tethers' stiffness `k Jᵀ J` of the last assembly with damping (row-major nd×nd; empty
+    /// without tethers).
+    pub fn tether_stiffness(&self) -> &[f64] {
+        &self.k_tether
+    }
+
+    /// Tethers' damping `c Jᵀ J` of the last assembly with damping (row-major nd×nd; empty
+    /// without tethers).
+    pub fn tether_damping(&self) -> &[f64] {
+        &self.c_tether
+    }
+
+    /// The head-yaw column of the stiffness that the stage matrix uses, computed as the
+    /// integrator does from the last assembly with damping and the accelerations `qdd` solved
+    /// there (all zeros for a clamped head).
+    pub fn yaw_stiffness_column(&mut self, v: &[f64], qdd: &[f64]) -> &[f64] {
+        self.yaw_stiffness(v, qdd);
+        &self.k_yaw
+    }
+
     /// Total kinetic energy (rigid and added mass) at the current kinematics, J.
     pub fn kinetic_energy(&self) -> f64 {
         let cur = self.model.current;
