@@ -189,14 +189,14 @@ fn loads_are_lagranges_equations_of_the_kinetic_energy() {
                     let mut cm = cmd.clone();
                     cp[p].angle += h;
                     cm[p].angle -= h;
-                    let by_angle = (dt_dv(&model, &q, &v, &cp, i) - dt_dv(&model, &q, &v, &cm, i))
-                        / (2.0 * h);
+                    let by_angle =
+                        (dt_dv(&model, &q, &v, &cp, i) - dt_dv(&model, &q, &v, &cm, i)) / (2.0 * h);
                     let mut cp = cmd.clone();
                     let mut cm = cmd.clone();
                     cp[p].rate += 1.0;
                     cm[p].rate -= 1.0;
-                    let by_rate = (dt_dv(&model, &q, &v, &cp, i) - dt_dv(&model, &q, &v, &cm, i))
-                        / 2.0;
+                    let by_rate =
+                        (dt_dv(&model, &q, &v, &cp, i) - dt_dv(&model, &q, &v, &cm, i)) / 2.0;
                     expect -= by_angle * cmd[p].rate + by_rate * cmd[p].accel;
                 }
                 assert!(

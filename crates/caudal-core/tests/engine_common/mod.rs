@@ -326,10 +326,7 @@ pub fn jacobians(model: &Model, q: &[f64], cmd: &[JointCommand]) -> Vec<Vec<([f6
     let nd = q.len();
     let still: Vec<JointCommand> = cmd
         .iter()
-        .map(|c| JointCommand {
-            rate: 0.0,
-            ..*c
-        })
+        .map(|c| JointCommand { rate: 0.0, ..*c })
         .collect();
     let mut jac = vec![vec![([0.0; 2], 0.0); nd]; model.bodies.len()];
     for i in 0..nd {
