@@ -48,13 +48,13 @@ fn user(e: IdentifyError) -> anyhow::Error {
     match e {
         IdentifyError::Simulation { source, .. }
             if !matches!(
-                source,
+                *source,
                 caudal_study::StudyError::Robot(_) | caudal_study::StudyError::TooShort { .. }
             ) =>
         {
-            classify(source)
+            classify(*source)
         }
-        IdentifyError::Optimizer(_) => anyhow::Error::new(e),
+        IdentifyError::Optimizer { .. } | IdentifyError::NoOptimum { .. } => anyhow::Error::new(e),
         other => UserError(other.to_string()).into(),
     }
 }

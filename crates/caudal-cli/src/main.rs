@@ -138,12 +138,12 @@ fn main() -> ExitCode {
     }
 }
 
-/// Map a study error to a user error where the user can fix it.
+/// Map a study error to a user error (exit code 2) where the user can fix it: a file, a key
+/// or an option; a failed simulation stays an error of the program (exit code 1).
 pub fn classify(e: caudal_study::StudyError) -> anyhow::Error {
-    use caudal_study::StudyError;
-    match e {
-        StudyError::Robot(r) => UserError(r.to_string()).into(),
-        StudyError::TooShort { .. } | StudyError::Optimizer(_) => UserError(e.to_string()).into(),
-        other => anyhow::Error::new(other),
+    if e.is_input_error() {
+        UserError(e.to_string()).into()
+    } else {
+        anyhow::Error::new(e)
     }
 }

@@ -12,7 +12,8 @@
 //! - [`sim`]: the steppable simulator: stiff (Rosenbrock-W) methods behind a trait, uniform
 //!   sampling, observers, steering between steps;
 //! - [`ode`]: the classical RK4 step shared by the non-stiff integrations;
-//! - [`metrics`]: steady speed, power (3.26), CoT (3.24, 4.35), stride, turning, thrust.
+//! - [`metrics`]: steady speed, power (3.26), CoT (3.24, 4.35), stride, turning, thrust;
+//! - [`rng`]: the seeded random-number generator (noise, random starts).
 //!
 //! Robots are assembled from files by the `caudal-robots` crate; this crate only knows bodies.
 
@@ -28,6 +29,7 @@ pub mod mechanism;
 pub mod metrics;
 pub mod multibody;
 pub mod ode;
+pub mod rng;
 pub mod sim;
 
 pub use actuator::Servo;

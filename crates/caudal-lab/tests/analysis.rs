@@ -13,42 +13,8 @@ use caudal_lab::analysis::{
 use caudal_lab::data::PowerLog;
 use caudal_lab::{Estimate, ForceLog, LabError, MotionTake, MotorChannel, PointTrack, PoseTrack};
 
-// ---------------------------------------------------------------------------------------------
-// A small deterministic PRNG (SplitMix64) with Box–Muller normals.
-
-struct Rng {
-    state: u64,
-    spare: Option<f64>,
-}
-
-impl Rng {
-    fn new(seed: u64) -> Self {
-        Rng {
-            state: seed ^ 0x9E37_79B9_7F4A_7C15,
-            spare: None,
-        }
-    }
-    fn next_u64(&mut self) -> u64 {
-        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in (0, 1).
-    fn uniform(&mut self) -> f64 {
-        ((self.next_u64() >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    }
-    fn normal(&mut self) -> f64 {
-        if let Some(s) = self.spare.take() {
-            return s;
-        }
-        let (u1, u2) = (self.uniform(), self.uniform());
-        let r = (-2.0 * u1.ln()).sqrt();
-        self.spare = Some(r * (2.0 * PI * u2).sin());
-        r * (2.0 * PI * u2).cos()
-    }
-}
+// The workspace's seeded generator (uniform and Box–Muller normals).
+use caudal_core::rng::SeededRng as Rng;
 
 fn wrap(a: f64) -> f64 {
     let w = a.rem_euclid(2.0 * PI);

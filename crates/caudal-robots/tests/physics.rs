@@ -250,13 +250,8 @@ fn refining_tolerance_and_step_tenfold_changes_speed_little() {
 #[test]
 fn cpg_locks_to_commanded_lags_from_random_phases() {
     // Deterministic pseudo-random initial phases.
-    let mut seed = 12345u64;
-    let mut rnd = || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (seed >> 11) as f64 / (1u64 << 53) as f64 * std::f64::consts::TAU
-    };
+    let mut rng = caudal_core::rng::SeededRng::new(12345);
+    let mut rnd = || rng.uniform_in(0.0, std::f64::consts::TAU);
     for trial in 0..5 {
         let n = 3 + trial % 3;
         let lag = (30.0 + 20.0 * trial as f64).to_radians();

@@ -1,32 +1,11 @@
 //! One simulation case: a robot file, gait settings and run options in; summary and
 //! trajectory out.
 
-use caudal_core::{summarize, MetricInputs, SimError, Simulator, Summary, Trajectory};
+use caudal_core::{summarize, MetricInputs, Simulator, Summary, Trajectory};
 use caudal_robots::spec::JointModel;
 use caudal_robots::{build, BuildOptions, GaitSpec, Robot, RobotError, RobotFile, RobotModel};
 
-/// Errors of a study case.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum StudyError {
-    /// The robot or its options are invalid.
-    #[error(transparent)]
-    Robot(#[from] RobotError),
-    /// The simulation failed.
-    #[error("simulation failed: {0}")]
-    Sim(#[from] SimError),
-    /// The optimiser could not be set up or failed.
-    #[error("optimiser: {0}")]
-    Optimizer(String),
-    /// The run was too short for any metric.
-    #[error("duration_s = {duration} is out of range: metrics need at least two beat periods (duration_s ≥ {min} s at this frequency)", min = 2.0 * period)]
-    TooShort {
-        /// Duration, s.
-        duration: f64,
-        /// Period, s.
-        period: f64,
-    },
-}
+pub use crate::error::StudyError;
 
 /// What to run.
 #[derive(Clone, Debug, PartialEq)]

@@ -7,6 +7,7 @@
 
 pub mod bistable_fish;
 pub mod case;
+pub mod error;
 pub mod experiment;
 pub mod identify;
 pub mod modulation;
@@ -16,7 +17,8 @@ pub mod stiffness_fish;
 pub mod study;
 pub mod tadpole;
 
-pub use case::{run_case, run_robot, Case, CaseOutput, StudyError};
+pub use case::{run_case, run_robot, Case, CaseOutput};
+pub use error::StudyError;
 pub use modulation::{
     run_protocol, run_study, stiffness_rule, ModulationStudy, Phase, ProtocolOptions,
     ProtocolResult, RuleResult,

@@ -160,7 +160,7 @@ pub struct ProtocolResult {
 }
 
 fn field_err(field: impl Into<String>, value: f64, allowed: impl Into<String>) -> StudyError {
-    StudyError::Robot(RobotError::field(field, value, allowed))
+    StudyError::field(field, value, allowed)
 }
 
 fn stroke_spec(fish: &FishFile, amplitude_deg: f64, frequency_hz: f64) -> GaitSpec {
@@ -296,9 +296,11 @@ fn rule_with_progress(
     if !(v_max > 0.0 && cot_min.is_finite()) {
         return Err(match first_err {
             Some(e) => StudyError::Robot(e),
-            None => StudyError::Optimizer(format!(
-                "no free length of the grid swims forward at A = {amplitude_deg}°, f = {frequency_hz} Hz"
-            )),
+            None => StudyError::NoOptimum {
+                reason: format!(
+                    "no free length of the grid swims forward at A = {amplitude_deg}°, f = {frequency_hz} Hz"
+                ),
+            },
         });
     }
     let c2 = 1.0 - c1;
@@ -320,7 +322,9 @@ fn rule_with_progress(
             best = Some(i); // eq. (4.48); strict: the first L_s wins a tie
         }
     }
-    let best = best.ok_or_else(|| StudyError::Optimizer("δ_IND is undefined".into()))?;
+    let best = best.ok_or_else(|| StudyError::NoOptimum {
+        reason: "δ_IND is undefined".into(),
+    })?;
     Ok(RuleResult {
         amplitude_deg,
         frequency_hz,
@@ -474,17 +478,13 @@ pub fn run_protocol(
         let mut reached = x_now >= targets[k];
         while !reached {
             if t_now - res.start_time_s >= opts.time_limit_s {
-                return Err(StudyError::Robot(RobotError::Field {
-                    field: format!("phase[{k}].distance_m"),
-                    value: format!("{}", p.distance_m),
-                    allowed: format!(
+                return Err(StudyError::field(format!("phase[{k}].distance_m"), format!("{}", p.distance_m), format!(
                         "a distance the fish covers within {} s at f = {} Hz, L_s = {} mm (it swam {:.3} m)",
                         opts.time_limit_s,
                         p.frequency_hz,
                         ls * 1e3,
                         x_now - x_start
-                    ),
-                }));
+                    )));
             }
             let stroke = Stroke {
                 phase0: cycles,
@@ -665,18 +665,12 @@ pub struct LoadedModulation {
 impl ModulationStudy {
     /// Read, parse and check a protocol file and its robot.
     pub fn load(path: &Path) -> Result<LoadedModulation, StudyError> {
-        let text = std::fs::read_to_string(path).map_err(|source| {
-            StudyError::Robot(RobotError::Read {
-                path: path.to_path_buf(),
-                source,
-            })
+        let text = std::fs::read_to_string(path).map_err(|source| StudyError::Read {
+            path: path.to_path_buf(),
+            source,
         })?;
-        let mut spec: ModulationStudy = toml::from_str(&text).map_err(|e| {
-            StudyError::Robot(RobotError::Parse {
-                path: path.to_path_buf(),
-                message: e.to_string().trim_end().replace('\n', " "),
-            })
-        })?;
+        let mut spec: ModulationStudy =
+            toml::from_str(&text).map_err(|e| StudyError::parse(path, &text, &e))?;
         if spec.name.is_empty() {
             spec.name = path
                 .file_stem()
@@ -687,14 +681,14 @@ impl ModulationStudy {
         let fish = match caudal_robots::load_robot(&robot_path)? {
             Robot::StiffnessFish(f) => f,
             Robot::Chain(_) | Robot::BistableFish(_) => {
-                return Err(StudyError::Robot(RobotError::Field {
-                    field: "robot".into(),
-                    value: spec.robot.display().to_string(),
-                    allowed: "a stiffness-fish robot file (kind = \"stiffness-fish\")".into(),
-                }))
+                return Err(StudyError::field(
+                    "robot",
+                    spec.robot.display().to_string(),
+                    "a stiffness-fish robot file (kind = \"stiffness-fish\")",
+                ))
             }
         };
-        spec.validate(&fish)?;
+        spec.validate(&fish).map_err(|e| e.in_file(path, &text))?;
         Ok(LoadedModulation {
             spec,
             fish,
@@ -785,18 +779,18 @@ impl ModulationStudy {
         }
         for (i, c) in self.case.iter().enumerate() {
             if c.name.trim().is_empty() {
-                return Err(StudyError::Robot(RobotError::Field {
-                    field: format!("case[{i}].name"),
-                    value: format!("{:?}", c.name),
-                    allowed: "a non-empty name".into(),
-                }));
+                return Err(StudyError::field(
+                    format!("case[{i}].name"),
+                    format!("{:?}", c.name),
+                    "a non-empty name",
+                ));
             }
             if self.case[..i].iter().any(|o| o.name == c.name) {
-                return Err(StudyError::Robot(RobotError::Field {
-                    field: format!("case[{i}].name"),
-                    value: c.name.clone(),
-                    allowed: "a name no other case has".into(),
-                }));
+                return Err(StudyError::field(
+                    format!("case[{i}].name"),
+                    c.name.clone(),
+                    "a name no other case has",
+                ));
             }
             match (c.free_length_mm, c.rule) {
                 (Some(l), false) => {
@@ -818,25 +812,25 @@ impl ModulationStudy {
                                     field,
                                     value,
                                     allowed,
-                                } => RobotError::Field {
-                                    field: format!("case[{i}] ({}): {field}", c.name),
+                                } => StudyError::field(
+                                    format!("case[{i}] ({}): {field}", c.name),
                                     value,
                                     allowed,
-                                },
-                                other => other,
+                                ),
+                                other => other.into(),
                             })?;
                     }
                 }
                 (None, true) => {}
                 _ => {
-                    return Err(StudyError::Robot(RobotError::Field {
-                        field: format!("case[{i}] ({})", c.name),
-                        value: match c.free_length_mm {
+                    return Err(StudyError::field(
+                        format!("case[{i}] ({})", c.name),
+                        match c.free_length_mm {
                             Some(l) => format!("free_length_mm = {l}, rule = {}", c.rule),
                             None => format!("rule = {}", c.rule),
                         },
-                        allowed: "exactly one of free_length_mm = <mm> or rule = true".into(),
-                    }))
+                        "exactly one of free_length_mm = <mm> or rule = true",
+                    ))
                 }
             }
         }
@@ -1003,19 +997,10 @@ pub fn run_study(
     })
 }
 
-/// Prefix a case's errors with its name.
+/// A case's error, named.
 fn name_case(name: &str, e: StudyError) -> StudyError {
-    match e {
-        StudyError::Robot(RobotError::Field {
-            field,
-            value,
-            allowed,
-        }) => StudyError::Robot(RobotError::Field {
-            field: format!("case {name:?}: {field}"),
-            value,
-            allowed,
-        }),
-        StudyError::Optimizer(m) => StudyError::Optimizer(format!("case {name:?}: {m}")),
-        other => other,
+    StudyError::Case {
+        name: name.to_string(),
+        source: Box::new(e),
     }
 }

@@ -210,11 +210,7 @@ pub fn optimize(
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Optimum, StudyError> {
     let spec = study.spec.optimize.clone().ok_or_else(|| {
-        StudyError::Robot(caudal_robots::RobotError::Field {
-            field: "optimize".into(),
-            value: "missing".into(),
-            allowed: "an [optimize] table with c1 and c2".into(),
-        })
+        StudyError::field("optimize", "missing", "an [optimize] table with c1 and c2")
     })?;
     let rows = sweep(study, out, progress)?;
     // Normalise over this grid and the grids of the studies named in `normalise_with`.
@@ -229,7 +225,9 @@ pub fn optimize(
     let best_row = rows
         .iter()
         .max_by(|a, b| idx(a).total_cmp(&idx(b)))
-        .ok_or_else(|| StudyError::Optimizer("the study has no cases".into()))?
+        .ok_or_else(|| StudyError::NoOptimum {
+            reason: "the study has no cases".into(),
+        })?
         .clone();
     let names: Vec<String> = study.params.iter().map(|(n, _)| n.clone()).collect();
     let grid_best: Vec<(String, f64)> = names
@@ -258,10 +256,10 @@ pub fn optimize(
             .iter()
             .position(|(n, _)| n == per)
             .ok_or_else(|| {
-                StudyError::Robot(caudal_robots::RobotError::Field {
-                    field: "optimize.per".into(),
-                    value: per.clone(),
-                    allowed: format!(
+                StudyError::field(
+                    "optimize.per",
+                    per,
+                    format!(
                         "one of the study's parameters: {}",
                         study
                             .params
@@ -270,7 +268,7 @@ pub fn optimize(
                             .collect::<Vec<_>>()
                             .join(", ")
                     ),
-                })
+                )
             })?;
         result.groups = group_optima(&spec, &rows, k);
     }
@@ -320,40 +318,109 @@ pub fn optimize(
             norm,
             evals: std::sync::atomic::AtomicUsize::new(0),
         };
-        let tol = 1e-6;
-        let solver = NelderMead::new(simplex)
-            .with_sd_tolerance(tol)
-            .map_err(|e| StudyError::Optimizer(e.to_string()))?;
-        let res = Executor::new(problem, solver)
-            .configure(|s| s.max_iters(spec.max_iterations))
-            .run();
-        if let Ok(res) = res {
-            let prob = res.problem.problem.as_ref();
-            let state = res.state();
-            if let (Some(p), Some(prob)) = (state.get_best_param(), prob) {
-                let r = prob.eval(p);
-                let d = idx(&r);
-                result.evaluations += prob.evals.load(std::sync::atomic::Ordering::Relaxed);
-                if d > result.index {
-                    let named = prob.named(p);
-                    // Keep the study's parameter order.
-                    result.best = names
+        let (prob, p) = refine(problem, simplex, spec.max_iterations)?;
+        let r = prob.eval(&p);
+        let d = idx(&r);
+        result.evaluations += prob.evals.load(std::sync::atomic::Ordering::Relaxed);
+        if d > result.index {
+            let named = prob.named(&p);
+            // Keep the study's parameter order.
+            result.best = names
+                .iter()
+                .map(|n| {
+                    let v = named
                         .iter()
-                        .map(|n| {
-                            let v = named
-                                .iter()
-                                .find(|(m, _)| m == n)
-                                .map_or(f64::NAN, |(_, v)| *v);
-                            (n.clone(), v)
-                        })
-                        .collect();
-                    result.index = d;
-                    result.speed = r.metric("speed_m_s");
-                    result.power = r.metric("mean_power_w");
-                    result.cot = r.metric("cot");
-                }
-            }
+                        .find(|(m, _)| m == n)
+                        .map_or(f64::NAN, |(_, v)| *v);
+                    (n.clone(), v)
+                })
+                .collect();
+            result.index = d;
+            result.speed = r.metric("speed_m_s");
+            result.power = r.metric("mean_power_w");
+            result.cot = r.metric("cot");
         }
     }
     Ok(result)
+}
+
+/// Nelder–Mead (argmin) from `simplex` for at most `max_iters` iterations: the problem back
+/// and the best point. An optimiser failure is an error, not a silently kept grid optimum.
+fn refine<P>(
+    problem: P,
+    simplex: Vec<Vec<f64>>,
+    max_iters: u64,
+) -> Result<(P, Vec<f64>), StudyError>
+where
+    P: CostFunction<Param = Vec<f64>, Output = f64>,
+{
+    const STAGE: &str = "Nelder–Mead refinement";
+    let solver = NelderMead::new(simplex)
+        .with_sd_tolerance(1e-6)
+        .map_err(|e| StudyError::optimizer(STAGE, e))?;
+    let res = Executor::new(problem, solver)
+        .configure(|s| s.max_iters(max_iters))
+        .run()
+        .map_err(|e| StudyError::optimizer(STAGE, e))?;
+    let best = res.state().get_best_param().cloned();
+    match (res.problem.problem, best) {
+        (Some(p), Some(x)) => Ok((p, x)),
+        _ => Err(StudyError::NoOptimum {
+            reason: format!("{STAGE} returned no best point"),
+        }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A bowl around the origin whose cost fails near its bottom (after the start simplex,
+    /// which argmin requires to evaluate), as an error inside the optimiser would.
+    struct FailsNearTheBottom;
+
+    impl CostFunction for FailsNearTheBottom {
+        type Param = Vec<f64>;
+        type Output = f64;
+        fn cost(&self, p: &Vec<f64>) -> Result<f64, argmin::core::Error> {
+            if p.iter().any(|x| *x < 0.5) {
+                Err(argmin::core::Error::msg("cost failed at the probe point"))
+            } else {
+                Ok(p.iter().map(|x| x * x).sum())
+            }
+        }
+    }
+
+    /// A bowl: the refinement converges to its bottom.
+    struct Bowl;
+
+    impl CostFunction for Bowl {
+        type Param = Vec<f64>;
+        type Output = f64;
+        fn cost(&self, p: &Vec<f64>) -> Result<f64, argmin::core::Error> {
+            Ok(p.iter().map(|x| (x - 0.3) * (x - 0.3)).sum())
+        }
+    }
+
+    #[test]
+    fn optimizer_error_is_propagated_not_dropped() {
+        let simplex = vec![vec![1.0, 1.0], vec![2.0, 1.0], vec![1.0, 2.0]];
+        let e = refine(FailsNearTheBottom, simplex, 50)
+            .err()
+            .expect("the optimiser's error reaches the caller");
+        assert!(matches!(e, StudyError::Optimizer { .. }), "{e:?}");
+        let msg = e.to_string();
+        assert!(
+            msg.contains("Nelder–Mead refinement")
+                && msg.contains("cost failed at the probe point"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn refinement_finds_the_bottom_of_a_bowl() {
+        let simplex = vec![vec![0.0, 0.0], vec![1.0, 0.0], vec![0.0, 1.0]];
+        let (_, x) = refine(Bowl, simplex, 500).expect("refine");
+        assert!(x.iter().all(|v| (v - 0.3).abs() < 1e-2), "{x:?}");
+    }
 }

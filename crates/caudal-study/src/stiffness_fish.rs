@@ -141,7 +141,9 @@ pub fn validate(
         let best = sel(a)
             .max_by(|x, y| x.speed.total_cmp(&y.speed))
             .copied()
-            .ok_or_else(|| StudyError::Optimizer("empty grid".into()))?;
+            .ok_or_else(|| StudyError::NoOptimum {
+                reason: "the grid is empty".into(),
+            })?;
         checks.push(Check {
             quantity: format!("Fig. 4.11: maximum speed at A = {a}°, m/s (f, L_s)"),
             thesis: format!("{vmax_t} ({f_t} Hz, {ls_t} mm)"),
@@ -155,7 +157,9 @@ pub fn validate(
             .filter(|p| p.cot.is_finite())
             .min_by(|x, y| x.cot.total_cmp(&y.cot))
             .copied()
-            .ok_or_else(|| StudyError::Optimizer("empty grid".into()))?;
+            .ok_or_else(|| StudyError::NoOptimum {
+                reason: "the grid is empty".into(),
+            })?;
         checks.push(Check {
             quantity: format!("Fig. 4.14: minimum CoT at A = {a}°, J/(m·kg) (f, L_s)"),
             thesis: format!("{cot_t} ({fc_t} Hz, {lsc_t} mm)"),
@@ -169,7 +173,9 @@ pub fn validate(
             .filter(|p| p.cot_electrical.is_finite())
             .min_by(|x, y| x.cot_electrical.total_cmp(&y.cot_electrical))
             .copied()
-            .ok_or_else(|| StudyError::Optimizer("empty grid".into()))?;
+            .ok_or_else(|| StudyError::NoOptimum {
+                reason: "the grid is empty".into(),
+            })?;
         checks.push(Check {
             quantity: format!(
                 "Fig. 4.14 against electrical power (servo DC model): minimum CoT at A = {a}°, J/(m·kg) (f, L_s)"
@@ -190,7 +196,9 @@ pub fn validate(
                 .iter()
                 .max_by(|x, y| x.speed.total_cmp(&y.speed))
                 .copied()
-                .ok_or_else(|| StudyError::Optimizer("empty grid".into()))?;
+                .ok_or_else(|| StudyError::NoOptimum {
+                    reason: "the grid is empty".into(),
+                })?;
             if fastest.ls_mm == hi && soft_upto.is_none_or(|u: f64| u == f - 0.5) {
                 soft_upto = Some(f);
             }
@@ -215,7 +223,9 @@ pub fn validate(
                 .iter()
                 .max_by(|x, y| d(x).total_cmp(&d(y)))
                 .copied()
-                .ok_or_else(|| StudyError::Optimizer("empty grid".into()))?;
+                .ok_or_else(|| StudyError::NoOptimum {
+                    reason: "the grid is empty".into(),
+                })?;
             per_f.push((f, b.ls_mm, b.speed, b.cot));
         }
         checks.push(Check {

@@ -205,11 +205,7 @@ fn alias(name: &str) -> &str {
 }
 
 fn bad(field: &str, msg: impl Into<String>) -> StudyError {
-    StudyError::Robot(caudal_robots::RobotError::Field {
-        field: field.into(),
-        value: String::new(),
-        allowed: msg.into(),
-    })
+    StudyError::field(field, "", msg)
 }
 
 /// Set a dotted path in a TOML table; integers keep integer type.
@@ -244,18 +240,17 @@ fn set_path(t: &mut toml::Table, path: &str, v: f64) -> Result<(), StudyError> {
 impl Study {
     /// Read and check a study file.
     pub fn load(path: &Path) -> Result<Self, StudyError> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            StudyError::Robot(caudal_robots::RobotError::Read {
-                path: path.to_path_buf(),
-                source: e,
-            })
+        let text = std::fs::read_to_string(path).map_err(|source| StudyError::Read {
+            path: path.to_path_buf(),
+            source,
         })?;
-        let spec: StudySpec = toml::from_str(&text).map_err(|e| {
-            StudyError::Robot(caudal_robots::RobotError::Parse {
-                path: path.to_path_buf(),
-                message: e.to_string().trim_end().replace('\n', " "),
-            })
-        })?;
+        let spec: StudySpec =
+            toml::from_str(&text).map_err(|e| StudyError::parse(path, &text, &e))?;
+        Self::from_spec(spec, path).map_err(|e| e.in_file(path, &text))
+    }
+
+    /// Check a parsed study file (`path` anchors the robot file and labels errors).
+    fn from_spec(spec: StudySpec, path: &Path) -> Result<Self, StudyError> {
         let robot_path = path.parent().unwrap_or(Path::new(".")).join(&spec.robot);
         let rtext = std::fs::read_to_string(&robot_path).map_err(|e| {
             StudyError::Robot(caudal_robots::RobotError::Read {
@@ -607,20 +602,22 @@ fn parse_line(line: &str, width: usize) -> Option<Row> {
 
 /// Read the finished rows of a results file; a torn last line (a killed run) is cut off.
 pub fn read_results(path: &Path, header: &[String]) -> Result<Vec<Row>, StudyError> {
-    let io = |e: std::io::Error| {
-        bad(
-            &path.display().to_string(),
-            format!("a readable results file ({e})"),
-        )
+    let read = |source| StudyError::Read {
+        path: path.to_path_buf(),
+        source,
     };
-    let bytes = std::fs::read(path).map_err(io)?;
+    let write = |source| StudyError::Write {
+        path: path.to_path_buf(),
+        source,
+    };
+    let bytes = std::fs::read(path).map_err(read)?;
     let end = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |p| p + 1);
     if end < bytes.len() {
         let f = std::fs::OpenOptions::new()
             .write(true)
             .open(path)
-            .map_err(io)?;
-        f.set_len(end as u64).map_err(io)?;
+            .map_err(write)?;
+        f.set_len(end as u64).map_err(write)?;
     }
     let text = String::from_utf8_lossy(&bytes[..end]);
     let mut lines = text.lines();
@@ -628,10 +625,9 @@ pub fn read_results(path: &Path, header: &[String]) -> Result<Vec<Row>, StudyErr
         return Ok(Vec::new());
     };
     if h != header.join(",") {
-        return Err(bad(
-            &path.display().to_string(),
-            "a results file of this study (its columns differ: use another --out)",
-        ));
+        return Err(StudyError::ForeignResults {
+            path: path.to_path_buf(),
+        });
     }
     Ok(lines.filter_map(|l| parse_line(l, header.len())).collect())
 }
@@ -669,14 +665,15 @@ pub fn sweep_shard(
     let mut done: Vec<Row> = Vec::new();
     let writer = match out {
         Some(dir) => {
-            let ioe = |e: std::io::Error| {
-                bad(
-                    &dir.display().to_string(),
-                    format!("a writable folder ({e})"),
-                )
-            };
-            std::fs::create_dir_all(dir).map_err(ioe)?;
             let path = dir.join("results.csv");
+            let ioe = |source| StudyError::Write {
+                path: path.clone(),
+                source,
+            };
+            std::fs::create_dir_all(dir).map_err(|source| StudyError::Write {
+                path: dir.to_path_buf(),
+                source,
+            })?;
             if path.exists() {
                 done = read_results(&path, &header)?;
             }
@@ -715,7 +712,7 @@ pub fn sweep_shard(
                         .and_then(|_| f.flush())
                     {
                         if let Ok(mut we) = write_err.lock() {
-                            *we = Some(e.to_string());
+                            we.get_or_insert(e);
                         }
                     }
                 }
@@ -725,8 +722,11 @@ pub fn sweep_shard(
             row
         })
         .collect();
-    if let Ok(Some(e)) = write_err.into_inner() {
-        return Err(bad("results.csv", format!("writable ({e})")));
+    if let (Ok(Some(source)), Some(dir)) = (write_err.into_inner(), out) {
+        return Err(StudyError::Write {
+            path: dir.join("results.csv"),
+            source,
+        });
     }
     done.extend(new_rows);
     done.sort_by_key(|r| r.case);
@@ -747,6 +747,5 @@ pub fn write_parquet(path: &Path, study: &Study, rows: &[Row]) -> Result<(), Stu
         t.push(*m, rows.iter().map(|r| r.metrics[i]).collect());
     }
     t.push("wall_time_s", rows.iter().map(|r| r.wall_time_s).collect());
-    caudal_io::write_parquet(path, &t)
-        .map_err(|e| bad(&path.display().to_string(), format!("writable ({e})")))
+    Ok(caudal_io::write_parquet(path, &t)?)
 }
