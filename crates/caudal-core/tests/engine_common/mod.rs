@@ -4,30 +4,26 @@
 
 #![allow(dead_code)]
 
+use caudal_core::rng::SeededRng;
 use caudal_core::{
     BaseMode, Body, BodyFluid, Coord, Dynamics, Joint, JointCommand, Model, Servo, Tether,
 };
 
-/// Deterministic generator (SplitMix64): reproducible random states without a dependency.
-pub struct Rng(u64);
+/// Reproducible random states from the workspace's seeded generator ([`caudal_core::rng`]).
+pub struct Rng(SeededRng);
 
 impl Rng {
     /// Generator from a seed.
     pub fn new(seed: u64) -> Self {
-        Rng(seed)
+        Rng(SeededRng::new(seed))
     }
     /// Uniform on `[0, 1)`.
     pub fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
+        self.0.uniform_in(0.0, 1.0)
     }
     /// Uniform on `[a, b)`.
     pub fn range(&mut self, a: f64, b: f64) -> f64 {
-        a + (b - a) * self.next()
+        self.0.uniform_in(a, b)
     }
 }
 
