@@ -247,6 +247,8 @@ pub(super) struct Channel {
     t: Vec<f64>,
     v: Vec<f64>,
     c: Vec<f64>,
+    /// Built from a running integral: `c` is interpolated linearly between samples (`v` unused).
+    from_integral: bool,
 }
 
 impl Channel {
@@ -270,7 +272,32 @@ impl Channel {
             let prev = c[k - 1];
             c.push(prev + 0.5 * (tt[k] - tt[k - 1]) * (vv[k] + vv[k - 1]));
         }
-        Some(Channel { t: tt, v: vv, c })
+        Some(Channel {
+            t: tt,
+            v: vv,
+            c,
+            from_integral: false,
+        })
+    }
+
+    /// From a running integral `c` of the quantity (a simulator's quadrature, exact at the
+    /// samples), over the samples of `range` that are finite and increase in time; averages
+    /// are then exact between samples and linear within a step. `None` when fewer than 2 remain.
+    pub(super) fn from_integral(t: &[f64], c: &[f64], range: Range<usize>) -> Option<Self> {
+        let mut tt = Vec::with_capacity(range.len());
+        let mut cc = Vec::with_capacity(range.len());
+        for i in range {
+            if t[i].is_finite() && c[i].is_finite() && tt.last().is_none_or(|&l| t[i] > l) {
+                tt.push(t[i]);
+                cc.push(c[i]);
+            }
+        }
+        (tt.len() >= 2).then_some(Channel {
+            t: tt,
+            v: Vec::new(),
+            c: cc,
+            from_integral: true,
+        })
     }
 
     /// First time.
@@ -300,6 +327,9 @@ impl Channel {
     fn integral(&self, tau: f64) -> Option<f64> {
         let k = self.locate(tau)?;
         let h = tau - self.t[k];
+        if self.from_integral {
+            return Some(self.c[k] + (self.c[k + 1] - self.c[k]) * h / (self.t[k + 1] - self.t[k]));
+        }
         let vt = self.v[k] + (self.v[k + 1] - self.v[k]) * h / (self.t[k + 1] - self.t[k]);
         Some(self.c[k] + 0.5 * h * (self.v[k] + vt))
     }
@@ -404,6 +434,11 @@ mod tests {
         assert!((ch.centred_mean(0.5, 0.4).unwrap() - 2.5).abs() < 1e-12);
         assert!(ch.mean(-0.1, 0.5).is_none() && ch.mean(0.5, 0.5).is_none());
         assert!(Channel::new(&t, &[f64::NAN; 11], 0..11).is_none());
+        // The same averages from the running integral 1.5 t² + t.
+        let c: Vec<f64> = t.iter().map(|t| 1.5 * t * t + t).collect();
+        let ci = Channel::from_integral(&t, &c, 0..11).unwrap();
+        assert!((ci.mean(0.2, 0.8).unwrap() - ch.mean(0.2, 0.8).unwrap()).abs() < 1e-12);
+        assert!(ci.mean(-0.1, 0.5).is_none());
         assert!(derivative(&t, &v).iter().all(|d| (d - 3.0).abs() < 1e-9));
         assert!((median(&[3.0, 1.0, 2.0, 10.0]) - 2.5).abs() < 1e-12);
         assert!(median(&[]).is_nan());
