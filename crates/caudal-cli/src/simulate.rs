@@ -5,7 +5,7 @@
 
 use crate::{classify, UserError};
 use anyhow::{Context, Result};
-use caudal_core::Trajectory;
+use caudal_core::{MetricValue, Trajectory};
 use caudal_io::{Panel, Series, Snapshot, Table};
 use caudal_robots::spec::JointModel;
 use caudal_robots::GaitKind;
@@ -202,40 +202,36 @@ pub fn run(a: Args) -> Result<()> {
 }
 
 fn summary_json(out: &CaseOutput, wall: f64, inputs: Value) -> Value {
-    let s = &out.summary;
     let st = out.trajectory.stats;
-    json!({
-        "speed_m_s": s.speed,
-        "speed_bl_s": s.speed_bl_s,
-        "mean_power_w": s.mean_power,
-        "electrical_power_w": s.electrical_power,
-        "cot": s.cot,
-        "cot_j_per_m_kg": s.cot_specific,
-        "cot_electrical": s.cot_electrical,
-        "cot_electrical_j_per_m_kg": s.cot_electrical_specific,
-        "stride_length_m": s.stride_length,
-        "stride_length_bl": s.stride_length_bl,
-        "yaw_rate_deg_s": s.yaw_rate.to_degrees(),
-        "turning_radius_m": s.turning_radius,
-        "fin_tip_amplitude_m": s.fin_tip_amplitude,
-        "thrust_n": s.thrust,
-        "steady": s.steady,
-        "cycles_averaged": s.cycles_averaged,
-        "window_start_s": s.window.0,
-        "window_end_s": s.window.1,
-        "mass_kg": out.mass,
-        "body_length_m": out.body_length,
-        "wall_time_s": wall,
-        "solver": {
+    // The summary's keys (`speed_m_s`, …) come from `Summary::entries`, written once.
+    let mut o = serde_json::Map::new();
+    for (key, v) in out.summary.entries() {
+        o.insert(key.to_string(), metric_json(v));
+    }
+    o.insert("wall_time_s".into(), json!(wall));
+    o.insert(
+        "solver".into(),
+        json!({
             "method": "ROS34PW2",
             "steps": st.steps,
             "rejected": st.rejected,
             "rhs_evals": st.rhs_evals,
             "factorizations": st.factorizations,
-        },
-        "inputs": inputs,
-        "warnings": out.warnings,
-    })
+        }),
+    );
+    o.insert("inputs".into(), inputs);
+    o.insert("warnings".into(), json!(out.warnings));
+    Value::Object(o)
+}
+
+/// A summary figure as JSON: `null` where missing or not finite.
+fn metric_json(v: MetricValue) -> Value {
+    match v {
+        MetricValue::Number(x) => json!(x),
+        MetricValue::Missing => Value::Null,
+        MetricValue::Flag(b) => json!(b),
+        MetricValue::Count(n) => json!(n),
+    }
 }
 
 fn print_table(s: &Value) {

@@ -12,7 +12,8 @@
 //! - [`sim`]: the steppable simulator: stiff (Rosenbrock-W) methods behind a trait, uniform
 //!   sampling, observers, steering between steps;
 //! - [`ode`]: the classical RK4 step shared by the non-stiff integrations;
-//! - [`metrics`]: steady speed, power (3.26), CoT (3.24, 4.35), stride, turning, thrust.
+//! - [`metrics`]: steady speed, power (3.26), CoT (3.24, 4.35), stride, turning, thrust, by
+//!   the estimator `caudal_lab::analysis` also applies to measured swims.
 //!
 //! Robots are assembled from files by the `caudal-robots` crate; this crate only knows bodies.
 
@@ -36,7 +37,7 @@ pub use gait::{
     TravellingWave,
 };
 pub use hydro::BodyFluid;
-pub use metrics::{summarize, MetricInputs, Summary};
+pub use metrics::{summarize, MetricInputs, MetricValue, Summary, SummaryEstimates};
 pub use multibody::{
     BaseMode, Body, Coord, Dynamics, Joint, JointCommand, Model, ModelError, PointLoad, Tether,
     TrailingEdge,

@@ -1,12 +1,26 @@
-//! Swimming metrics from a [`Trajectory`], the same for simulated and measured data.
+//! Swimming metrics of a [`Trajectory`], by the same estimator as measured swims.
 //!
-//! **Steady rule.** Cycle speeds `U_k = |P(kT) − P((k−1)T)| / T` are taken over complete
-//! periods. The averaging window is the last quarter of the complete periods (at least one,
-//! and never the first period). The run counts as steady when the cycle speeds of the window
-//! and of the period just before it spread by less than 2 % of their mean (or by less than
-//! 1 mm/s); a run with a single complete period is never steady.
+//! [`summarize`] hands the trajectory to `caudal_lab::analysis` as plain series — it is
+//! uniformly sampled and has no gaps — with beat cycles tiled at the gait period from `t = 0`
+//! (the gait's start): speed per cycle on the head path averaged over one period, the steady
+//! window (from the first cycle after which every cycle speed stays within 5 % of the mean of
+//! the rest, at least 3 cycles), yaw rate, turning radius (circle fit of the averaged path, or
+//! `U/|ω|` per cycle on a short arc; none for straight swimming), fin-tip amplitude (3-harmonic
+//! fit per cycle), each with the uncertainty rule of `caudal_lab::analysis` (max of half the
+//! spread over the cycles and the Student-t 95 % standard error). Power and thrust are cycle
+//! means of the integrator's exact quadratures, under the same steady rule. The method is
+//! documented once, in `caudal_lab::analysis`.
+//!
+//! The named keys of a summary (`speed_m_s`, `cot`, … of `caudal simulate --json` and the
+//! results columns of `caudal sweep`) are written once, in [`Summary::entries`]; what a pool
+//! measurement of the same run reports is [`Summary::measured`].
 
 use crate::sim::Trajectory;
+use caudal_lab::analysis::{
+    estimate_log, estimate_swim, AnalysisSettings, LogEstimate, LogValues, Metrics, SwimEstimate,
+    SwimSeries,
+};
+pub use caudal_lab::Estimate;
 
 /// Summary of one run.
 #[derive(Clone, Debug, PartialEq)]
@@ -33,7 +47,7 @@ pub struct Summary {
     pub speed_bl_s: f64,
     /// Mean yaw rate, rad/s (positive: turning left, counter-clockwise).
     pub yaw_rate: f64,
-    /// Turning radius U/|ω|, m (`None` when swimming straight).
+    /// Turning radius, m (`None` when swimming straight or clamped).
     pub turning_radius: Option<f64>,
     /// Fin-tip lateral amplitude in the head frame (half peak-to-peak), m.
     pub fin_tip_amplitude: f64,
@@ -45,6 +59,35 @@ pub struct Summary {
     pub cycles_averaged: usize,
     /// Window start and end, s.
     pub window: (f64, f64),
+    /// Robot mass, kg.
+    pub mass: f64,
+    /// Body length, m.
+    pub body_length: f64,
+    /// Gravity, m/s².
+    pub gravity: f64,
+    /// Beat frequency (the gait's), Hz.
+    pub frequency: f64,
+    /// Each figure with its uncertainty over the cycles of its window.
+    pub estimates: SummaryEstimates,
+}
+
+/// The estimates behind a [`Summary`], with their uncertainties (`caudal_lab::analysis`'s rule).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SummaryEstimates {
+    /// Speed, m/s.
+    pub speed: Estimate,
+    /// Yaw rate, rad/s.
+    pub yaw_rate: Option<Estimate>,
+    /// Turning radius, m.
+    pub turning_radius: Option<Estimate>,
+    /// Fin-tip amplitude, m.
+    pub fin_tip_amplitude: Option<Estimate>,
+    /// Actuator power, W.
+    pub mean_power: Estimate,
+    /// Electrical power, W.
+    pub electrical_power: Estimate,
+    /// Rig thrust, N (clamped mode).
+    pub thrust: Option<Estimate>,
 }
 
 /// Robot constants the metrics need.
@@ -60,74 +103,236 @@ pub struct MetricInputs {
     pub clamped: bool,
 }
 
-/// Turning below this yaw rate counts as straight, rad/s.
-pub const STRAIGHT_YAW_RATE: f64 = 1e-4;
+/// Gait periods a swimming run needs for a summary: two whole cycles, each half a period clear
+/// of the run's start and end (the cycle-averaged path needs half a period on either side).
+pub const MIN_PERIODS: f64 = 3.5;
 
-/// Compute the summary; `None` when the run is shorter than one period.
+/// Compute the summary; `None` when a swimming run holds fewer than 2 beat cycles that lie
+/// half a period clear of its start and end (it needs [`MIN_PERIODS`]), or a clamped run fewer
+/// than 2 whole cycles.
 pub fn summarize(tr: &Trajectory, inp: &MetricInputs) -> Option<Summary> {
-    let spc = tr.samples_per_cycle;
-    let n = tr.t.len();
-    if spc == 0 || n < spc + 1 {
+    if tr.samples_per_cycle == 0 || !(tr.period.is_finite() && tr.period > 0.0) {
         return None;
     }
-    let cycles = (n - 1) / spc;
-    let win = (cycles / 4).max(1).min(cycles.saturating_sub(1).max(1));
-    let k0 = (cycles - win) * spc;
-    let k1 = cycles * spc;
-    let dur = tr.t[k1] - tr.t[k0];
-    let mut speeds = Vec::with_capacity(win);
-    for c in (cycles - win)..cycles {
-        let (a, b) = (c * spc, (c + 1) * spc);
-        let d = ((tr.x[b] - tr.x[a]).powi(2) + (tr.y[b] - tr.y[a]).powi(2)).sqrt();
-        speeds.push(d / tr.period);
-    }
-    let speed = speeds.iter().sum::<f64>() / win as f64;
-    let (lo, hi) = speeds
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &s| {
-            (l.min(s), h.max(s))
-        });
-    let steady = hi - lo <= (0.02 * speed).max(1e-3);
-    let qd = |i: usize| (tr.quad[k1][i] - tr.quad[k0][i]) / dur;
-    let mean_power = qd(0);
-    let electrical_power = qd(1);
-    let thrust = if inp.clamped { Some(qd(2)) } else { None };
-    let yaw_rate = (tr.yaw[k1] - tr.yaw[k0]) / dur;
-    let turning_radius = if yaw_rate.abs() > STRAIGHT_YAW_RATE && !inp.clamped {
-        Some(speed / yaw_rate.abs())
-    } else {
-        None
-    };
-    let (tl, th) = tr.tip_lateral[k0..=k1]
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &s| {
-            (l.min(s), h.max(s))
-        });
     let f = 1.0 / tr.period;
-    let cot_of = |p: f64, g: f64| {
-        if speed > 1e-9 && !inp.clamped {
-            Some(p / (inp.mass * g * speed))
-        } else {
-            None
-        }
+    let column = |i: usize| tr.quad.iter().map(|q| q[i]).collect::<Vec<f64>>();
+    let log = |i: usize| -> Option<LogEstimate> {
+        estimate_log(&tr.t, LogValues::RunningIntegral(&column(i)), f).ok()
     };
+    let mech = log(0)?;
+    let elec = log(1)?;
+    let thrust = if inp.clamped { Some(log(2)?) } else { None };
+    let series = SwimSeries {
+        t: &tr.t,
+        x: &tr.x,
+        y: &tr.y,
+        heading: &tr.yaw,
+        tip_lateral: Some(&tr.tip_lateral),
+    };
+    let swim = match estimate_swim(&series, f, Some(inp.body_length)) {
+        Ok(s) => s,
+        // On the rig the head does not move: a short run still has its thrust.
+        Err(_) if inp.clamped => SwimEstimate {
+            speed_m_s: Estimate {
+                value: 0.0,
+                uncertainty: 0.0,
+                samples: 0,
+            },
+            yaw_rate_rad_s: None,
+            turning_radius_m: None,
+            fin_tip_amplitude_m: None,
+            steady: false,
+            window_s: (0.0, 0.0),
+            cycles: 0,
+            periods_s: Vec::new(),
+            notes: Vec::new(),
+        },
+        Err(_) => return None,
+    };
+    let speed = swim.speed_m_s.value;
+    let yaw_rate = swim.yaw_rate_rad_s.map_or(0.0, |e| e.value);
+    let turning_radius = swim.turning_radius_m.filter(|_| !inp.clamped);
+    // The window: the swim's, or the rig thrust's when clamped.
+    let (steady, cycles_averaged, window) = match &thrust {
+        Some(t) => (t.steady, t.cycles, t.window_s),
+        None => (swim.steady, swim.cycles, swim.window_s),
+    };
+    // CoT only for a speed significantly above zero (the estimator's rule).
+    let moving = !inp.clamped && speed > 2.0 * swim.speed_m_s.uncertainty && speed > 1e-9;
+    let cot_of = |p: f64, g: f64| moving.then(|| p / (inp.mass * g * speed));
+    let (p_mech, p_elec) = (mech.value.value, elec.value.value);
     Some(Summary {
         speed,
-        mean_power,
-        electrical_power,
-        cot: cot_of(mean_power, inp.gravity),  // eq. (3.24)
-        cot_specific: cot_of(mean_power, 1.0), // eq. (4.35)
-        cot_electrical: cot_of(electrical_power, inp.gravity),
-        cot_electrical_specific: cot_of(electrical_power, 1.0),
+        mean_power: p_mech,
+        electrical_power: p_elec,
+        cot: cot_of(p_mech, inp.gravity),  // eq. (3.24)
+        cot_specific: cot_of(p_mech, 1.0), // eq. (4.35)
+        cot_electrical: cot_of(p_elec, inp.gravity),
+        cot_electrical_specific: cot_of(p_elec, 1.0),
         stride_length: speed / f,
         stride_length_bl: speed / f / inp.body_length,
         speed_bl_s: speed / inp.body_length,
         yaw_rate,
-        turning_radius,
-        fin_tip_amplitude: 0.5 * (th - tl),
-        thrust,
+        turning_radius: turning_radius.map(|e| e.value),
+        fin_tip_amplitude: swim.fin_tip_amplitude_m.map_or(f64::NAN, |e| e.value),
+        thrust: thrust.as_ref().map(|t| t.value.value),
         steady,
-        cycles_averaged: win,
-        window: (tr.t[k0], tr.t[k1]),
+        cycles_averaged,
+        window,
+        mass: inp.mass,
+        body_length: inp.body_length,
+        gravity: inp.gravity,
+        frequency: f,
+        estimates: SummaryEstimates {
+            speed: swim.speed_m_s,
+            yaw_rate: swim.yaw_rate_rad_s,
+            turning_radius,
+            fin_tip_amplitude: swim.fin_tip_amplitude_m,
+            mean_power: mech.value,
+            electrical_power: elec.value,
+            thrust: thrust.map(|t| t.value),
+        },
     })
+}
+
+/// A summary figure under its key.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MetricValue {
+    /// A number (`NaN` where the run cannot give it).
+    Number(f64),
+    /// A number the run does not define (JSON `null`).
+    Missing,
+    /// Yes or no.
+    Flag(bool),
+    /// A count.
+    Count(usize),
+}
+
+impl MetricValue {
+    /// As a number: `NaN` when missing, 1 or 0 for a flag.
+    pub fn as_f64(self) -> f64 {
+        match self {
+            MetricValue::Number(x) => x,
+            MetricValue::Missing => f64::NAN,
+            MetricValue::Flag(b) => f64::from(u8::from(b)),
+            MetricValue::Count(n) => n as f64,
+        }
+    }
+}
+
+impl From<Option<f64>> for MetricValue {
+    fn from(x: Option<f64>) -> Self {
+        x.map_or(MetricValue::Missing, MetricValue::Number)
+    }
+}
+
+/// Keys of [`Summary::entries`], named by quantity and unit. The first [`COLUMN_KEYS`]`.len()`
+/// are the results columns of a study, in order; the window follows.
+pub const SUMMARY_KEYS: [&str; 21] = [
+    "speed_m_s",
+    "speed_bl_s",
+    "mean_power_w",
+    "electrical_power_w",
+    "cot",
+    "cot_j_per_m_kg",
+    "cot_electrical",
+    "cot_electrical_j_per_m_kg",
+    "stride_length_m",
+    "stride_length_bl",
+    "yaw_rate_deg_s",
+    "turning_radius_m",
+    "turning_radius_bl",
+    "fin_tip_amplitude_m",
+    "thrust_n",
+    "steady",
+    "cycles_averaged",
+    "mass_kg",
+    "body_length_m",
+    "window_start_s",
+    "window_end_s",
+];
+
+/// The metric columns of a study's results file, in order (the first keys of
+/// [`SUMMARY_KEYS`]).
+pub const COLUMN_KEYS: [&str; 19] = {
+    let mut k = [""; 19];
+    let mut i = 0;
+    while i < 19 {
+        k[i] = SUMMARY_KEYS[i];
+        i += 1;
+    }
+    k
+};
+
+impl Summary {
+    /// The summary under its named keys ([`SUMMARY_KEYS`], in that order): `mean_power_w` is the
+    /// actuator power of eq. (3.26) and `cot`, `cot_j_per_m_kg` its CoT forms; the electrical
+    /// ones carry `electrical` in their key; angles in degrees.
+    pub fn entries(&self) -> [(&'static str, MetricValue); 21] {
+        use MetricValue::{Count, Flag, Number};
+        let values = [
+            Number(self.speed),
+            Number(self.speed_bl_s),
+            Number(self.mean_power),
+            Number(self.electrical_power),
+            self.cot.into(),
+            self.cot_specific.into(),
+            self.cot_electrical.into(),
+            self.cot_electrical_specific.into(),
+            Number(self.stride_length),
+            Number(self.stride_length_bl),
+            Number(self.yaw_rate.to_degrees()),
+            self.turning_radius.into(),
+            self.turning_radius.map(|r| r / self.body_length).into(),
+            Number(self.fin_tip_amplitude),
+            self.thrust.into(),
+            Flag(self.steady),
+            Count(self.cycles_averaged),
+            Number(self.mass),
+            Number(self.body_length),
+            Number(self.window.0),
+            Number(self.window.1),
+        ];
+        let mut out = [("", MetricValue::Missing); 21];
+        for (o, (k, v)) in out.iter_mut().zip(SUMMARY_KEYS.iter().zip(values)) {
+            *o = (k, v);
+        }
+        out
+    }
+
+    /// The figures a pool measurement of this run reports, keyed as a measured run
+    /// (`caudal_lab::analysis::Metrics`): the power and CoT are the electrical ones (what a
+    /// power log measures), the swimming figures are absent on the rig, thrust only on it.
+    pub fn measured(&self) -> Metrics {
+        let e = &self.estimates;
+        let swimming = self.thrust.is_none();
+        let mut m = Metrics {
+            frequency_hz: Some(Estimate {
+                value: self.frequency,
+                uncertainty: 0.0,
+                samples: self.cycles_averaged,
+            }),
+            speed_m_s: swimming.then_some(e.speed),
+            yaw_rate_deg_s: e.yaw_rate.filter(|_| swimming).map(|w| Estimate {
+                value: w.value.to_degrees(),
+                uncertainty: w.uncertainty.to_degrees(),
+                samples: w.samples,
+            }),
+            turning_radius_m: e.turning_radius.filter(|_| swimming),
+            fin_tip_amplitude_m: e.fin_tip_amplitude,
+            thrust_n: e.thrust,
+            mean_power_w: Some(e.electrical_power),
+            steady_from_s: self.steady.then_some(self.window.0),
+            steady_to_s: self.steady.then_some(self.window.1),
+            cycles: self.cycles_averaged,
+            ..Metrics::default()
+        };
+        m.derive(&AnalysisSettings {
+            mass_kg: Some(self.mass),
+            body_length_m: Some(self.body_length),
+            gravity_m_s2: self.gravity,
+            ..AnalysisSettings::default()
+        });
+        m
+    }
 }

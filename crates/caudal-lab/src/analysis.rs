@@ -69,10 +69,14 @@
 //! **Steady window.** The steady part starts at the first cycle from which *every* later cycle
 //! speed lies within `max(5 % of their mean, 3 σ)` of their mean, σ being the cycle-to-cycle noise
 //! of the last half of the cycles (at least 3) from second differences, `σ² = Σ (v_{k+1} − 2v_k +
-//! v_{k−1})² / 6(n−2)`, which a linear drift does not inflate; and at least 3 cycles remain; it
-//! runs to the end of the last cycle with a speed. All motion metrics use the cycles inside it
-//! ([`Metrics::cycles`] counts them). If no such cycle exists the whole record is used,
-//! `steady_from_s`/`steady_to_s` stay `None` and a note says so.
+//! v_{k−1})² / 6(n−2)`, which a linear drift does not inflate; *and* every later cycle yaw rate
+//! (below) lies within `max(5 % of max(|mean|, ω_s), 3 σ_ω)` of theirs, `ω_s = U / (100 body
+//! lengths)` being the yaw rate the straight-swimming rule below ignores (a turn settles more
+//! slowly than the speed: a window on the speed alone would average the yaw transient); and at
+//! least 3 cycles remain; it runs to the end of the last cycle with a speed. All motion metrics
+//! use the cycles inside it ([`Metrics::cycles`] counts them). If no such cycle exists the whole
+//! record is used, `steady_from_s`/`steady_to_s` stay `None` and a note says so. A simulated
+//! run (`caudal_core::metrics::summarize`) gets its window by the same rule.
 //!
 //! **Yaw rate per cycle** = change of the cycle-averaged (one-period window) unwrapped yaw over
 //! the cycle / period, which removes the wobble (a line fit over one cycle would not).

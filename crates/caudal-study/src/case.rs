@@ -19,7 +19,7 @@ pub enum StudyError {
     #[error("optimiser: {0}")]
     Optimizer(String),
     /// The run was too short for any metric.
-    #[error("duration_s = {duration} is out of range: metrics need at least two beat periods (duration_s ≥ {min} s at this frequency)", min = 2.0 * period)]
+    #[error("duration_s = {duration} is out of range: metrics need at least {periods} beat periods (duration_s ≥ {min} s at this frequency)", periods = caudal_core::metrics::MIN_PERIODS, min = caudal_core::metrics::MIN_PERIODS * period)]
     TooShort {
         /// Duration, s.
         duration: f64,
@@ -115,7 +115,7 @@ fn run_model(m: RobotModel, case: &Case, head_half_length: f64) -> Result<CaseOu
         opt.samples_per_cycle = s;
     }
     let period = 1.0 / case.gait.frequency_hz;
-    if opt.duration < 2.0 * period {
+    if opt.duration < caudal_core::metrics::MIN_PERIODS * period {
         return Err(StudyError::TooShort {
             duration: opt.duration,
             period,

@@ -363,28 +363,17 @@ fn pair(
     rig: Option<&CaseOutput>,
     thrust_test: bool,
 ) -> Vec<ComparedQuantity> {
-    let s = &sim.summary;
-    let swimming = !thrust_test;
-    let thrust = rig.map_or(s.thrust, |r| r.summary.thrust);
-    let simulated: Vec<(&'static str, Option<f64>)> = vec![
-        ("frequency_hz", Some(1.0 / sim.trajectory.period)),
-        ("speed_m_s", swimming.then_some(s.speed)),
-        ("speed_bl_s", swimming.then_some(s.speed_bl_s)),
-        (
-            "yaw_rate_deg_s",
-            swimming.then_some(s.yaw_rate.to_degrees()),
-        ),
-        ("turning_radius_m", s.turning_radius.filter(|_| swimming)),
-        ("fin_tip_amplitude_m", Some(s.fin_tip_amplitude)),
-        ("thrust_n", thrust),
-        ("mean_power_w", Some(s.electrical_power)),
-        ("cot", s.cot_electrical.filter(|_| swimming)),
-        (
-            "cot_j_per_m_kg",
-            s.cot_electrical_specific.filter(|_| swimming),
-        ),
-        ("stride_length_m", swimming.then_some(s.stride_length)),
-    ];
+    // The simulation keyed as a measurement (`Summary::measured`): electrical power and CoT,
+    // thrust from the rig run when there is one.
+    let mut view = sim.summary.measured();
+    if let Some(r) = rig.filter(|_| !thrust_test) {
+        view.thrust_n = r.summary.measured().thrust_n;
+    }
+    let simulated: Vec<(&'static str, Option<f64>)> = view
+        .entries()
+        .into_iter()
+        .map(|(k, e)| (k, e.map(|e| e.value)))
+        .collect();
     let measured = m.entries();
     let mut rows = Vec::new();
     for (key, sv) in simulated {

@@ -139,28 +139,9 @@ pub struct Study {
     pub dir: PathBuf,
 }
 
-/// Metric columns of a results file, in order.
-pub const METRICS: [&str; 19] = [
-    "speed_m_s",
-    "speed_bl_s",
-    "mean_power_w",
-    "electrical_power_w",
-    "cot",
-    "cot_j_per_m_kg",
-    "cot_electrical",
-    "cot_electrical_j_per_m_kg",
-    "stride_length_m",
-    "stride_length_bl",
-    "yaw_rate_deg_s",
-    "turning_radius_m",
-    "turning_radius_bl",
-    "fin_tip_amplitude_m",
-    "thrust_n",
-    "steady",
-    "cycles_averaged",
-    "mass_kg",
-    "body_length_m",
-];
+/// Metric columns of a results file, in order: the keys of a summary
+/// (`caudal_core::Summary::entries`, where the mapping is written once) without the window.
+pub const METRICS: [&str; 19] = caudal_core::metrics::COLUMN_KEYS;
 
 /// One finished case.
 #[derive(Clone, Debug, PartialEq)]
@@ -440,37 +421,16 @@ impl Study {
         });
         let wall_time_s = t0.elapsed().as_secs_f64();
         match res {
-            Ok(out) => {
-                let s = &out.summary;
-                let o = |x: Option<f64>| x.unwrap_or(f64::NAN);
-                Row {
-                    case,
-                    values,
-                    metrics: vec![
-                        s.speed,
-                        s.speed_bl_s,
-                        s.mean_power,
-                        s.electrical_power,
-                        o(s.cot),
-                        o(s.cot_specific),
-                        o(s.cot_electrical),
-                        o(s.cot_electrical_specific),
-                        s.stride_length,
-                        s.stride_length_bl,
-                        s.yaw_rate.to_degrees(),
-                        o(s.turning_radius),
-                        o(s.turning_radius.map(|r| r / out.body_length)),
-                        s.fin_tip_amplitude,
-                        o(s.thrust),
-                        if s.steady { 1.0 } else { 0.0 },
-                        s.cycles_averaged as f64,
-                        out.mass,
-                        out.body_length,
-                    ],
-                    wall_time_s,
-                    error: None,
-                }
-            }
+            Ok(out) => Row {
+                case,
+                values,
+                metrics: out.summary.entries()[..METRICS.len()]
+                    .iter()
+                    .map(|(_, v)| v.as_f64())
+                    .collect(),
+                wall_time_s,
+                error: None,
+            },
             Err(e) => Row {
                 case,
                 values,

@@ -91,6 +91,15 @@ pub struct VelocitySeries {
     pub cutoff_hz: f64,
 }
 
+impl Metrics {
+    /// Fills the derived figures from the measured ones (module docs of [`crate::analysis`],
+    /// "Derived"): `speed_bl_s` (with `body_length_m`), `stride_length_m`, and both CoT forms
+    /// (with `mass_kg`, and only for a speed above twice its uncertainty; a note otherwise).
+    pub fn derive(&mut self, s: &AnalysisSettings) {
+        derive(self, s);
+    }
+}
+
 /// Speed in BL/s, stride length and both CoT forms.
 pub(super) fn derive(m: &mut Metrics, s: &AnalysisSettings) {
     if let (Some(u), Some(l)) = (m.speed_m_s, s.body_length_m) {

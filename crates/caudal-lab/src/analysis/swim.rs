@@ -14,7 +14,7 @@ use super::fit::cycle_amplitude;
 use super::insufficient;
 use super::signal::Channel;
 use super::uncertainty::estimate;
-use super::window::{steady_start, MIN_STEADY_CYCLES};
+use super::window::{steady_start_joint, MIN_STEADY_CYCLES};
 use crate::data::Estimate;
 use crate::error::LabError;
 
@@ -242,19 +242,27 @@ pub(super) fn swim_cycles(
         ));
     }
 
-    // Steady window.
+    // Steady window: speed and yaw rate both steady (module docs).
     let speeds: Vec<f64> = with_speed.iter().filter_map(|c| c.speed).collect();
-    let (from, to, steady_found) = match steady_start(&speeds) {
+    let yaws: Vec<f64> = with_speed.iter().filter_map(|c| c.yaw_rate).collect();
+    let l_ref = body_length_m.unwrap_or(DEFAULT_BODY_LENGTH_M);
+    let r_max = STRAIGHT_BODY_LENGTHS * l_ref;
+    let tail = &speeds[speeds.len() / 2..];
+    let w_straight = (tail.iter().sum::<f64>() / tail.len() as f64).abs() / r_max;
+    let (from, to, steady_found) = match steady_start_joint(&[(&speeds, 0.0), (&yaws, w_straight)])
+    {
         Some((k0, tol)) => {
             let (a, b) = (with_speed[k0].t0, with_speed[with_speed.len() - 1].t1);
             notes.push(format!(
-                "steady from {a:.3} s to {b:.3} s: the cycle speeds stay within ±{tol:.4} m/s (max of 5 % and 3σ) of their mean"
+                "steady from {a:.3} s to {b:.3} s: the cycle speeds stay within ±{:.4} m/s (max of 5 % and 3σ) of their mean, the yaw rates within ±{:.4} °/s",
+                tol[0],
+                tol[1].to_degrees()
             ));
             (a, b, true)
         }
         None => {
             notes.push(format!(
-                "never steady: no run of {MIN_STEADY_CYCLES} or more cycles to the end whose speeds stay within max(5 %, 3σ) of their mean; metrics are over all {} cycles",
+                "never steady: no run of {MIN_STEADY_CYCLES} or more cycles to the end whose speeds and yaw rates stay within max(5 %, 3σ) of their means; metrics are over all {} cycles",
                 cycles.len()
             ));
             (cycles[0].t0, cycles[cycles.len() - 1].t1, false)
@@ -280,8 +288,6 @@ pub(super) fn swim_cycles(
     // Turning radius.
     let mut turning_radius = None;
     if let Some(w) = w_est {
-        let l_ref = body_length_m.unwrap_or(DEFAULT_BODY_LENGTH_M);
-        let r_max = STRAIGHT_BODY_LENGTHS * l_ref;
         if w.value.abs() < STRAIGHT_SIGMA * w.uncertainty || w.value == 0.0 {
             notes.push(format!(
                 "straight swimming: yaw rate {:.3} ± {:.3} °/s is within {STRAIGHT_SIGMA} × its uncertainty: no turning_radius_m",
