@@ -85,7 +85,7 @@ mod tests {
         assert!(k > 0 && tol.len() == 2);
         // A series near zero (straight swimming) is steady within 5 % of its floor.
         let wobble: Vec<f64> = (0..30).map(|k| 1e-9 * (k as f64).sin()).collect();
-        assert!(steady_start(&wobble).map_or(true, |s| s.0 > 0));
+        assert!(steady_start(&wobble).is_none_or(|s| s.0 > 0));
         assert_eq!(steady_start_joint(&[(&wobble, 1e-3)]).map(|s| s.0), Some(0));
     }
 }
