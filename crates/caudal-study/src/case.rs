@@ -94,7 +94,7 @@ fn run_model(m: RobotModel, case: &Case, head_half_length: f64) -> Result<CaseOu
         opt.samples_per_cycle = s;
     }
     let period = 1.0 / case.gait.frequency_hz;
-    if opt.duration < 2.0 * period {
+    if opt.duration < caudal_core::metrics::MIN_PERIODS * period {
         return Err(StudyError::TooShort {
             duration: opt.duration,
             period,

@@ -96,7 +96,7 @@ pub enum StudyError {
         source: Box<StudyError>,
     },
     /// The run was too short for any metric.
-    #[error("duration_s = {duration} is out of range: metrics need at least two beat periods (duration_s ≥ {min} s at this frequency)", min = 2.0 * period)]
+    #[error("duration_s = {duration} is out of range: metrics need at least {periods} beat periods (duration_s ≥ {min} s at this frequency)", periods = caudal_core::metrics::MIN_PERIODS, min = caudal_core::metrics::MIN_PERIODS * period)]
     TooShort {
         /// Duration, s.
         duration: f64,
