@@ -16,7 +16,7 @@ use crate::UserError;
 use anyhow::{Context, Result};
 use caudal_core::mechanism::FiveBar;
 use caudal_io::{Table, XySeries};
-use caudal_robots::{FishFile, Robot};
+use caudal_robots::{BistableFile, FishFile};
 use serde_json::json;
 use std::path::{Path, PathBuf};
 
@@ -159,27 +159,25 @@ pub fn run(a: Args) -> Result<()> {
         ));
     }
     let robot = caudal_robots::load_robot(&a.robot).map_err(|e| UserError(e.to_string()))?;
-    let f = match robot {
-        Robot::StiffnessFish(f) => f,
-        Robot::BistableFish(b) => {
-            return crate::reach_spine::run(
-                &b,
-                a.bias_deg,
-                a.theta_step_deg,
-                a.theta_max_deg,
-                a.out.as_deref(),
-                a.json,
-            )
-        }
-        Robot::Chain(c) => {
-            return Err(UserError(format!(
-                "caudal reach needs a stiffness-fish robot file (kind = \"stiffness-fish\", \
-                 with a five-bar mechanism and a slider); {} is a chain robot ({:?}) without one",
-                a.robot.display(),
-                c.name
-            ))
-            .into())
-        }
+    if let Some(b) = robot.get::<BistableFile>() {
+        return crate::reach_spine::run(
+            b,
+            a.bias_deg,
+            a.theta_step_deg,
+            a.theta_max_deg,
+            a.out.as_deref(),
+            a.json,
+        );
+    }
+    let Some(f) = robot.get::<FishFile>() else {
+        return Err(UserError(format!(
+            "caudal reach needs a stiffness-fish robot file (kind = \"stiffness-fish\", \
+             with a five-bar mechanism and a slider); {} is a {} robot ({:?}) without one",
+            a.robot.display(),
+            robot.kind(),
+            robot.name()
+        ))
+        .into());
     };
     let ls_min_mm = tidy(f.spring.min_free_length_m * 1e3);
     let ls_max_mm = tidy(f.spring.max_free_length_m * 1e3);
@@ -221,10 +219,10 @@ pub fn run(a: Args) -> Result<()> {
         .into());
     }
 
-    let mech = f.mechanism.five_bar();
+    let mech = f.five_bar();
     let rows: Vec<Row> = ls_mm
         .iter()
-        .map(|l| scan(&mech, &f, l * 1e-3, &theta_deg, k_max, a.theta_step_deg))
+        .map(|l| scan(&mech, f, l * 1e-3, &theta_deg, k_max, a.theta_step_deg))
         .collect();
     // The largest amplitude usable over the whole L_s range, and the L_s that sets it.
     let (full_range, full_range_ls) = rows.iter().map(|r| (r.max_amplitude_deg, r.ls_mm)).fold(
@@ -239,7 +237,7 @@ pub fn run(a: Args) -> Result<()> {
     );
 
     let written = match &a.out {
-        Some(dir) => write_outputs(dir, &f, &a, &rows, &theta_deg)?,
+        Some(dir) => write_outputs(dir, f, &a, &rows, &theta_deg)?,
         None => Vec::new(),
     };
 
@@ -280,8 +278,8 @@ pub fn run(a: Args) -> Result<()> {
         tidy(m.crank_m * 1e3),
         tidy(m.coupler_m * 1e3),
         tidy(m.servo_half_spacing_m * 1e3),
-        m.phi1_min_deg,
-        m.phi2_max_deg,
+        m.phi1_min_deg.unwrap_or(f64::NEG_INFINITY),
+        m.phi2_max_deg.unwrap_or(f64::INFINITY),
         tidy(m.pivot_offset_m * 1e3)
     );
     println!(

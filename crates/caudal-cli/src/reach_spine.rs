@@ -16,10 +16,10 @@ type Reach = (f64, Option<(f64, String)>);
 /// Largest amplitude (deg, on a `step` grid up to `max`) with the whole path about `bias`
 /// reachable, and the reason at the first angle beyond it.
 fn max_amplitude(f: &BistableFile, mode: SpineMode, bias: f64, step: f64, max: f64) -> Reach {
-    let mech = f.mechanism.five_bar();
+    let mech = f.five_bar();
     let d = SpineDrive {
         origin: [0.0, 0.0],
-        d1: f.mechanism.spine_offset_m,
+        d1: f.mechanism.pivot_offset_m,
         length: f.spine.length_m,
         mode,
         amplitude: 0.0,
@@ -110,11 +110,11 @@ pub fn run(
             f.name,
             f.mechanism.crank_m * 1e3,
             f.mechanism.coupler_m * 1e3,
-            f.mechanism.servo_y_m * 1e3,
-            f.mechanism.theta1_max_deg,
-            f.mechanism.theta2_min_deg,
+            f.mechanism.servo_half_spacing_m * 1e3,
+            f.mechanism.phi1_max_deg.unwrap_or(f64::INFINITY),
+            f.mechanism.phi2_min_deg.unwrap_or(f64::NEG_INFINITY),
             ls * 1e3,
-            f.mechanism.spine_offset_m * 1e3
+            f.mechanism.pivot_offset_m * 1e3
         );
         println!("monostable arc (eq. 5.5, r = L_s − γ): largest amplitude a about {bias_deg}°");
         println!("  γ (cm)  max a (°)  first unreachable");
@@ -144,7 +144,7 @@ pub fn run(
         // One cycle of each reachable path with the servo angles of eq. (5.4): monostable
         // arcs at the smaller of 60° and their largest amplitude, bistable paths 5 % past the
         // snap angle.
-        let mech = f.mechanism.five_bar();
+        let mech = f.five_bar();
         let mut cols: [Vec<f64>; 9] = Default::default();
         let mut add_path = |mode: SpineMode, amp: f64| {
             let (bistable, gamma, dl) = match mode {
@@ -153,7 +153,7 @@ pub fn run(
             };
             let d = SpineDrive {
                 origin: [0.0, 0.0],
-                d1: f.mechanism.spine_offset_m,
+                d1: f.mechanism.pivot_offset_m,
                 length: ls,
                 mode,
                 amplitude: amp.to_radians(),

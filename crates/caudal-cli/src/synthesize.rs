@@ -5,7 +5,7 @@
 use crate::{classify, UserError};
 use anyhow::{Context, Result};
 use caudal_lab::motive::{EulerOrder, LengthUnit, MotiveWriteOptions, RotationType, UpAxis};
-use caudal_robots::{GaitKind, Robot};
+use caudal_robots::{GaitKind, RobotFile};
 use caudal_study::identify::parse_assignments;
 use caudal_study::pool::{self, PoolError, PoolNoise, PoolOptions};
 use caudal_study::Case;
@@ -180,19 +180,15 @@ pub fn run(args: Args) -> Result<()> {
     let mut robot = caudal_robots::load_robot(&a.robot).map_err(|e| UserError(e.to_string()))?;
     if let Some(spec) = &a.set {
         let values = parse_assignments(spec).map_err(|e| UserError(format!("--set: {e}")))?;
-        match &mut robot {
-            Robot::Chain(f) => {
-                for (c, v) in values {
-                    c.set(f, v).map_err(|e| UserError(format!("--set: {e}")))?;
-                }
-            }
-            _ => {
-                return Err(UserError(format!(
-                    "--set: {} is not a chain robot; its coefficients cannot be set here",
-                    a.robot.display()
-                ))
-                .into())
-            }
+        let Some(f) = robot.get_mut::<RobotFile>() else {
+            return Err(UserError(format!(
+                "--set: {} is not a chain robot; its coefficients cannot be set here",
+                a.robot.display()
+            ))
+            .into());
+        };
+        for (c, v) in values {
+            c.set(f, v).map_err(|e| UserError(format!("--set: {e}")))?;
         }
     }
     let mut gait = robot.gait().clone();

@@ -3,7 +3,6 @@
 
 use crate::{classify, UserError};
 use anyhow::Result;
-use caudal_robots::Robot;
 use caudal_study::bistable_fish::{self, BistableValidation};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
@@ -31,9 +30,12 @@ fn table_5_2(f: f64) -> Option<(f64, f64)> {
 /// Run the command.
 pub fn run(robots: &Path, quick: bool, as_json: bool, markdown: Option<&Path>) -> Result<()> {
     let p = robots.join("bistable-fish-wide.toml");
-    let fish = match caudal_robots::load_robot(&p).map_err(|e| UserError(e.to_string()))? {
-        Robot::BistableFish(f) => f,
-        other => {
+    let fish = match caudal_robots::load_robot(&p)
+        .map_err(|e| UserError(e.to_string()))?
+        .into_kind::<caudal_robots::BistableFile>()
+    {
+        Ok(f) => f,
+        Err(other) => {
             return Err(UserError(format!(
                 "{}: '{}' is not a bistable-fish robot file (kind = \"bistable-fish\")",
                 p.display(),

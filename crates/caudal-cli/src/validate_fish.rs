@@ -3,7 +3,6 @@
 
 use crate::{classify, UserError};
 use anyhow::Result;
-use caudal_robots::Robot;
 use caudal_study::stiffness_fish::{self, FishValidation};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
@@ -42,9 +41,12 @@ fn online(study: &Path) -> Result<Option<Online>> {
 /// Run the command.
 pub fn run(robots: &Path, quick: bool, as_json: bool, markdown: Option<&Path>) -> Result<()> {
     let p = robots.join("stiffness-fish.toml");
-    let fish = match caudal_robots::load_robot(&p).map_err(|e| UserError(e.to_string()))? {
-        Robot::StiffnessFish(f) => f,
-        other => {
+    let fish = match caudal_robots::load_robot(&p)
+        .map_err(|e| UserError(e.to_string()))?
+        .into_kind::<caudal_robots::FishFile>()
+    {
+        Ok(f) => f,
+        Err(other) => {
             return Err(UserError(format!(
                 "{}: '{}' is not a stiffness-fish robot file (kind = \"stiffness-fish\")",
                 p.display(),

@@ -65,11 +65,11 @@ fn json_rows_cover_every_free_length_and_their_amplitudes_are_reachable() {
     assert_eq!(num(&v, "full_range_max_amplitude_deg"), min_amp);
 
     // Recheck three rows with the library.
-    let f = match caudal_robots::load_robot(std::path::Path::new(FISH)).expect("robot loads") {
-        caudal_robots::Robot::StiffnessFish(f) => f,
-        _ => panic!("{FISH} is not a stiffness fish"),
+    let f = match caudal_robots::load_robot(std::path::Path::new(FISH)).expect("robot loads").into_kind::<caudal_robots::FishFile>() {
+        Ok(f) => f,
+        Err(_) => panic!("{FISH} is not a stiffness fish"),
     };
-    let mech = f.mechanism.five_bar();
+    let mech = f.five_bar();
     let delta = f.mechanism.pivot_offset_m;
     for r in [&rows[0], &rows[20], &rows[40]] {
         let ls = num(r, "ls_mm") * 1e-3;

@@ -9,17 +9,16 @@
 //! `simulation.joint_model = "servo"` the two servos sit between the path and E
 //! ([`caudal_core::ServoSpine`]: speed-limited, unloaded).
 
-use crate::chain::{check_trailing_edge, fin_trailing_edge, strip_hinge_stiffness, RobotModel};
+use crate::builder::{
+    assemble, fluid_on, servo_of, BodyChain, FinBuilder, FiveBarSpec, HeadBuilder, Segment,
+    StripLumping,
+};
 use crate::error::{check_positive, check_range, RobotError};
 use crate::gait::{GaitKind, GaitSpec};
+use crate::model::{check_trailing_edge, BuildOptions, RobotModel};
 use crate::spec::{FluidSpec, JointModel, ServoSpec, SimulationSpec};
-use crate::BuildOptions;
-use caudal_core::hydro::{drag_factor, strip_added_mass};
 use caudal_core::mechanism::FiveBar;
-use caudal_core::{
-    Actuator, BaseMode, Body, BodyFluid, Dynamics, Joint, Model, ServoSpine, SpineDrive, SpineMode,
-    Tether, Transmission,
-};
+use caudal_core::{Actuator, Joint, ServoSpine, SpineDrive, SpineMode, Tether, Transmission};
 use serde::Deserialize;
 
 /// A bistable-fish robot file (`kind = "bistable-fish"`).
@@ -41,8 +40,9 @@ pub struct BistableFile {
     pub spine: Spine,
     /// Caudal fin.
     pub fin: BistableFin,
-    /// The five-bar (eqs. 5.1–5.4).
-    pub mechanism: SpineMechanism,
+    /// The five-bar (eqs. 5.1–5.4; crossed cranks, `pivot_offset_m` is d₁, the spine's
+    /// start).
+    pub mechanism: FiveBarSpec,
     /// The pin at E.
     pub tether: TetherSpec,
     /// Servos.
@@ -137,24 +137,6 @@ pub struct BistableFin {
     pub trailing_edge_coefficient: f64,
 }
 
-/// The five-bar of Fig. 5.3 (Table 5.1).
-#[derive(Clone, Debug, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct SpineMechanism {
-    /// L₁ = |AB| = |CD|, m.
-    pub crank_m: f64,
-    /// L₂ = |BE| = |DE|, m.
-    pub coupler_m: f64,
-    /// Servo axes at (0, ∓y) in `O_h` (y_A = −0.04, y_C = 0.04 m), m.
-    pub servo_y_m: f64,
-    /// d₁: from `O_h` aft to the spine start, m.
-    pub spine_offset_m: f64,
-    /// Upper limit of θ₁, degrees (77°).
-    pub theta1_max_deg: f64,
-    /// Lower limit of θ₂, degrees (−77°).
-    pub theta2_min_deg: f64,
-}
-
 /// The penalty pin at E.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -165,24 +147,15 @@ pub struct TetherSpec {
     pub damping_n_s_m: f64,
 }
 
-impl SpineMechanism {
-    /// The engine's mechanism (crossed cranks, eq. 5.4).
-    pub fn five_bar(&self) -> FiveBar {
-        FiveBar {
-            a1: [0.0, -self.servo_y_m],
-            b1: [0.0, self.servo_y_m],
-            crank: self.crank_m,
-            coupler: self.coupler_m,
-            phi1_min: f64::NEG_INFINITY,
-            phi1_max: self.theta1_max_deg.to_radians(),
-            phi2_min: self.theta2_min_deg.to_radians(),
-            phi2_max: f64::INFINITY,
-            crossed: true,
-        }
-    }
-}
+/// The bistable fish's cranks cross (the "X" linkage, eq. 5.4).
+const CROSSED: bool = true;
 
 impl BistableFile {
+    /// The five-bar (crossed cranks, eq. 5.4).
+    pub fn five_bar(&self) -> FiveBar {
+        self.mechanism.five_bar(CROSSED)
+    }
+
     /// Spine bending stiffness E I, N·m².
     pub fn spine_ei(&self) -> f64 {
         let s = &self.spine;
@@ -192,10 +165,28 @@ impl BistableFile {
     /// Robot mass, kg.
     pub fn mass(&self) -> f64 {
         let s = &self.spine;
-        let f = &self.fin;
         self.head.mass_kg
             + s.density_kg_m3 * s.width_m * s.thickness_m * s.length_m
-            + f.density_kg_m3 * f.thickness_m * 0.5 * (f.root_span_m + f.tip_span_m) * f.length_m
+            + self.fin_builder().mass()
+    }
+
+    /// The fin as the shared fin builder (strips lumped at their middles).
+    pub fn fin_builder(&self) -> FinBuilder {
+        let f = &self.fin;
+        FinBuilder {
+            root_span: f.root_span_m,
+            tip_span: f.tip_span_m,
+            length: f.length_m,
+            thickness: f.thickness_m,
+            youngs_modulus: f.youngs_modulus_pa,
+            density: f.density_kg_m3,
+            segments: f.segments,
+            damping_s: f.damping_s,
+            drag_coefficient: f.drag_coefficient,
+            added_mass_coefficient: f.added_mass_coefficient,
+            trailing_edge_coefficient: f.trailing_edge_coefficient,
+            lumping: StripLumping::Midpoint,
+        }
     }
 
     /// Pivot angle of the symmetric buckled spine, rad: `2 √(ΔL/L_s)` (eqs. 5.26–5.27 at
@@ -254,7 +245,7 @@ impl BistableFile {
         };
         Ok(SpineDrive {
             origin: [-self.head.cm_to_mechanism_m, 0.0],
-            d1: self.mechanism.spine_offset_m,
+            d1: self.mechanism.pivot_offset_m,
             length: self.spine.length_m,
             mode,
             amplitude,
@@ -266,7 +257,7 @@ impl BistableFile {
 
     /// Check that E's path stays in the workspace (θ₁ < 77°, θ₂ > −77°, eq. 5.4).
     pub fn check_reach(&self, d: &SpineDrive) -> Result<(), RobotError> {
-        let mech = self.mechanism.five_bar();
+        let mech = self.mechanism.five_bar(CROSSED);
         let period = 1.0 / d.frequency;
         let t0 = d.ramp.max(0.0);
         mech.check_trajectory(|t| d.point(t).0, t0, t0 + period, 720)
@@ -284,7 +275,7 @@ impl BistableFile {
 
     /// Check every value against its allowed range.
     pub fn validate(&self) -> Result<(), RobotError> {
-        check_range("fluid.density_kg_m3", self.fluid.density_kg_m3, 0.0, 2e4)?;
+        self.fluid.validate()?;
         check_positive("body_length_m", self.body_length_m, 100.0)?;
         let h = &self.head;
         check_positive("head.mass_kg", h.mass_kg, 1e4)?;
@@ -320,14 +311,11 @@ impl BistableFile {
                 "1 ≤ fin.segments ≤ 100",
             ));
         }
-        let m = &self.mechanism;
-        check_positive("mechanism.crank_m", m.crank_m, 10.0)?;
-        check_positive("mechanism.coupler_m", m.coupler_m, 10.0)?;
-        check_positive("mechanism.servo_y_m", m.servo_y_m, 10.0)?;
-        check_range("mechanism.spine_offset_m", m.spine_offset_m, 0.0, 10.0)?;
+        self.mechanism.validate()?;
         check_positive("tether.stiffness_n_m", self.tether.stiffness_n_m, 1e12)?;
         check_range("tether.damping_n_s_m", self.tether.damping_n_s_m, 0.0, 1e9)?;
-        check_positive("servo.max_frequency_hz", self.servo.max_frequency_hz, 100.0)?;
+        self.servo.validate()?;
+        self.simulation.validate()?;
         self.gait.validate("gait")?;
         self.drive(&self.gait)?;
         Ok(())
@@ -339,133 +327,64 @@ impl BistableFile {
         g.validate("gait")?;
         let servo_model =
             opt.joint_model.unwrap_or(self.simulation.joint_model) == JointModel::Servo;
-        if g.frequency_hz > self.servo.max_frequency_hz {
-            return Err(RobotError::field(
-                "frequency_hz",
-                g.frequency_hz,
-                format!(
-                    "0 < frequency_hz ≤ servo.max_frequency_hz = {}",
-                    self.servo.max_frequency_hz
-                ),
-            ));
-        }
+        let servo = servo_of(&self.servo, g)?;
         let drive = self.drive(g)?;
         self.check_reach(&drive)?;
         let rho = self.fluid.density_kg_m3;
-        let on = if rho > 0.0 { 1.0 } else { 0.0 };
         let h = &self.head;
-        let ay = strip_added_mass(rho, h.height_m, h.length_m, h.added_mass_coefficient);
-        let mut bodies = vec![Body {
-            name: "head".into(),
-            mass: h.mass_kg,
-            inertia: h.inertia_kg_m2,
-            parent: 0,
-            joint_in_parent: [0.0, 0.0],
-            cm: [0.0, 0.0],
-            tip: [0.5 * h.length_m, 0.0],
-            joint: Joint::Base,
-            fluid: BodyFluid {
-                drag_x: drag_factor(rho, h.friction_coefficient, h.area_x_m2),
-                drag_y: drag_factor(rho, h.drag_coefficient, h.area_y_m2),
-                added_x: 0.0,
-                added_y: ay,
-                added_yaw: ay * h.length_m * h.length_m / 12.0,
-            }
-            .scaled(on),
-        }];
+        let head = HeadBuilder::new(h.mass_kg, h.inertia_kg_m2, 0.5 * h.length_m)
+            .drag(
+                rho,
+                h.friction_coefficient,
+                h.area_x_m2,
+                h.drag_coefficient,
+                h.area_y_m2,
+            )
+            .slender(rho, h.height_m, h.length_m, h.added_mass_coefficient)
+            .body(fluid_on(rho));
+        let origin = [-h.cm_to_mechanism_m, 0.0];
+        let spine_start = [origin[0] - self.mechanism.pivot_offset_m, 0.0];
+        let mut chain = BodyChain::new(head, spine_start, rho);
         // Spine: N segments, springs k = E I / ℓ (ℓ/2 at the clamped root: midpoint lumping).
         let s = &self.spine;
         let n = s.segments;
         let ell = s.length_m / n as f64;
         let ei = self.spine_ei();
         let seg_mass = s.density_kg_m3 * s.width_m * s.thickness_m * ell;
-        let mut prev = [-h.cm_to_mechanism_m - self.mechanism.spine_offset_m, 0.0];
         for i in 0..n {
             let lump = if i == 0 { 0.5 * ell } else { ell };
             let k = ei / lump;
-            bodies.push(Body {
+            chain.push(Segment {
                 name: format!("spine{}", i + 1),
                 mass: seg_mass,
                 inertia: seg_mass * ell * ell / 12.0,
-                parent: bodies.len() - 1,
-                joint_in_parent: prev,
-                cm: [-0.5 * ell, 0.0],
-                tip: [-ell, 0.0],
+                length: ell,
+                cm: 0.5 * ell,
                 joint: Joint::Spring {
                     stiffness: k,
                     damping: s.damping_s * k,
                     rest: 0.0,
                 },
-                fluid: BodyFluid {
-                    drag_x: 0.0,
-                    drag_y: drag_factor(rho, s.drag_coefficient, s.lateral_height_m * ell),
-                    added_x: 0.0,
-                    added_y: strip_added_mass(
-                        rho,
-                        s.lateral_height_m,
-                        ell,
-                        s.added_mass_coefficient,
-                    ),
-                    added_yaw: 0.0,
-                }
-                .scaled(on),
+                fluid: Segment::strip_fluid(
+                    rho,
+                    0.0,
+                    s.drag_coefficient,
+                    s.lateral_height_m * ell,
+                    s.lateral_height_m,
+                    ell,
+                    s.added_mass_coefficient,
+                ),
             });
-            prev = [-ell, 0.0];
         }
-        let spine_end = bodies.len() - 1;
+        let spine_end = chain.last();
         // Fin: trapezoid strips, fixed to the spine's end (the pin at E is between the
         // mechanism and the spine, Sec. 5.1.1).
-        let f = &self.fin;
-        let zeta = f.length_m / f.segments as f64;
-        let span = |x: f64| f.root_span_m + (f.tip_span_m - f.root_span_m) * x / f.length_m;
-        for i in 0..f.segments {
-            let (ha, hb) = (span(i as f64 * zeta), span((i + 1) as f64 * zeta));
-            let area = 0.5 * zeta * (ha + hb);
-            let mass = f.density_kg_m3 * f.thickness_m * area;
-            let k = strip_hinge_stiffness(i, zeta, &span, f.youngs_modulus_pa, f.thickness_m);
-            bodies.push(Body {
-                name: format!("fin{}", i + 1),
-                mass,
-                inertia: mass * zeta * zeta / 12.0,
-                parent: bodies.len() - 1,
-                joint_in_parent: prev,
-                cm: [-0.5 * zeta, 0.0],
-                tip: [-zeta, 0.0],
-                joint: Joint::Spring {
-                    stiffness: k,
-                    damping: f.damping_s * k,
-                    rest: 0.0,
-                },
-                fluid: BodyFluid {
-                    drag_x: 0.0,
-                    drag_y: drag_factor(rho, f.drag_coefficient, area),
-                    added_x: 0.0,
-                    added_y: strip_added_mass(rho, 0.5 * (ha + hb), zeta, f.added_mass_coefficient),
-                    added_yaw: 0.0,
-                }
-                .scaled(on),
-            });
-            prev = [-zeta, 0.0];
-        }
-        let trailing_edges = fin_trailing_edge(
-            bodies.len() - 1,
-            [-zeta, 0.0],
-            rho,
-            f.tip_span_m,
-            f.trailing_edge_coefficient,
-        );
-        let current = opt.current_m_s.unwrap_or(self.fluid.current_m_s);
-        let model = Model {
-            bodies,
-            base: if opt.thrust_test {
-                BaseMode::Clamped
-            } else {
-                BaseMode::Floating
-            },
-            current: [current, 0.0],
-            head_force: [0.0, 0.0],
-            point_loads: Vec::new(),
-            tethers: vec![Tether {
+        let trailing_edges = self.fin_builder().attach(&mut chain, rho);
+        let dynamics = assemble(
+            chain.into_bodies(),
+            opt,
+            &self.fluid,
+            vec![Tether {
                 body: spine_end,
                 point: [-ell, 0.0],
                 channels: [0, 1],
@@ -473,16 +392,14 @@ impl BistableFile {
                 damping: self.tether.damping_n_s_m,
             }],
             trailing_edges,
-        };
-        let dynamics = Dynamics::new(model)?;
-        let servo = self.servo.servo();
+        )?;
         let actuators = vec![Actuator {
             body: spine_end,
             servo,
             transmission: Transmission::Tether {
                 tether: 0,
-                mechanism: self.mechanism.five_bar(),
-                origin: [-h.cm_to_mechanism_m, 0.0],
+                mechanism: self.mechanism.five_bar(CROSSED),
+                origin,
             },
         }];
         let nd = dynamics.ndof();
@@ -499,7 +416,7 @@ impl BistableFile {
         Ok(RobotModel {
             dynamics,
             gait: if servo_model {
-                Box::new(ServoSpine::new(drive, self.mechanism.five_bar(), &servo))
+                Box::new(ServoSpine::new(drive, self.mechanism.five_bar(CROSSED), &servo))
             } else {
                 Box::new(drive)
             },
@@ -515,3 +432,4 @@ impl BistableFile {
         })
     }
 }
+crate::robot_kind!(BistableFile, "bistable-fish");

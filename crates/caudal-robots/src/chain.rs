@@ -8,88 +8,23 @@
 //! torsional spring at its front with `kᵢ = E Iᵢ / ℓᵢ` (eq. 3.19; `ℓᵢ = ζ`, `ζ/2` at the root,
 //! see docs/assumptions.md), `Iᵢ = w t³/12`, and damping `c_k kᵢ` (eq. 3.20).
 
+use crate::builder::{
+    assemble, check_gait, fluid_on, servo_joint, servo_of, BodyChain, FinBuilder, HeadBuilder,
+    Segment,
+};
 use crate::error::RobotError;
-use crate::gait::{GaitKind, GaitSpec};
+use crate::gait::GaitKind;
+use crate::model::{BuildOptions, RobotModel};
 use crate::spec::{AddedMassBasis, JointModel, LinkRole, RobotFile};
 use caudal_core::hydro::{drag_factor, lamb_k_oblate, strip_added_mass};
 use caudal_core::{
-    Actuator, BaseMode, Body, BodyFluid, Cpg, CpgParams, Direct, Dynamics, Gait, Joint, Model,
-    Servo, SimOptions, TrailingEdge, Transmission, TravellingWave,
+    Actuator, BodyFluid, Cpg, CpgParams, Direct, Gait, Joint, Transmission, TravellingWave,
 };
 use std::f64::consts::{PI, TAU};
-
-/// Options applied when building.
-#[derive(Clone, Debug, PartialEq)]
-pub struct BuildOptions {
-    /// Gait (file defaults merged with overrides).
-    pub gait: GaitSpec,
-    /// Clamp the head (thrust test, Fig. 3.6).
-    pub thrust_test: bool,
-    /// Current along world x, m/s (overrides the file).
-    pub current_m_s: Option<f64>,
-    /// Joint model (overrides the file).
-    pub joint_model: Option<JointModel>,
-}
-
-/// A built robot: dynamics, gait, actuators and constants for the metrics.
-pub struct RobotModel {
-    /// Engine model.
-    pub dynamics: Dynamics,
-    /// Joint command source.
-    pub gait: Box<dyn Gait>,
-    /// Driven joints.
-    pub actuators: Vec<Actuator>,
-    /// Robot mass, kg.
-    pub mass: f64,
-    /// Gravity, m/s².
-    pub gravity: f64,
-    /// Body length, m.
-    pub body_length: f64,
-    /// Initial coordinates.
-    pub q0: Vec<f64>,
-    /// Initial velocities.
-    pub v0: Vec<f64>,
-    /// Simulation options from the file.
-    pub sim: SimOptions,
-    /// Warnings (e.g. commanded joint speed above the servo's no-load speed).
-    pub warnings: Vec<String>,
-    /// Index of the first fin body.
-    pub fin_first_body: usize,
-}
 
 /// Largest relative tolerance used with the servo joint model: at 1e-3 the tadpole's speed and
 /// power agree with a 1e-6 run to four digits; at the prescribed joints' 0.05 they do not.
 pub const SERVO_RTOL: f64 = 1e-3;
-
-/// Lighthill's trailing edge at `point` of `body` (the last fin body) with edge span `span`,
-/// when `coefficient > 0` and there is water; the fin key is `fin.trailing_edge_coefficient`.
-pub(crate) fn fin_trailing_edge(
-    body: usize,
-    point: [f64; 2],
-    density: f64,
-    span: f64,
-    coefficient: f64,
-) -> Vec<TrailingEdge> {
-    if coefficient > 0.0 && density > 0.0 {
-        vec![TrailingEdge {
-            body,
-            point,
-            added_mass_per_length: strip_added_mass(density, span, 1.0, coefficient),
-        }]
-    } else {
-        Vec::new()
-    }
-}
-
-/// Check `fin.trailing_edge_coefficient` (0 = off, 1 = slender-body theory).
-pub(crate) fn check_trailing_edge(coefficient: f64) -> Result<(), RobotError> {
-    crate::error::check_range("fin.trailing_edge_coefficient", coefficient, 0.0, 10.0).map(|_| ())
-}
-
-/// The servo of the file as an engine servo.
-pub fn servo_of(f: &RobotFile) -> Servo {
-    f.servo.servo()
-}
 
 /// Head Lamb factors (k₁, k₂) from the file or from the ellipsoid.
 pub fn head_lamb(f: &RobotFile) -> (f64, f64) {
@@ -102,24 +37,9 @@ pub fn head_lamb(f: &RobotFile) -> (f64, f64) {
     (h.lamb_k1.unwrap_or(k), h.lamb_k2.unwrap_or(k))
 }
 
-/// Stiffness of hinge `i` (at s = iζ) of a plate of thickness `t` and span `span(s)` cut into
-/// strips of length `ζ`: the hinge lumps the bending flexibility between the centres of the
-/// strips it joins (the root hinge: from the root to the first centre), so k = E I / ℓ with
-/// ℓ = ζ (ζ/2 at the root) and I = w t³/12 at the middle of that interval: the midpoint rule,
-/// second-order convergent in the number of strips (eq. 3.19 with the interval explicit).
-pub(crate) fn strip_hinge_stiffness(
-    i: usize,
-    zeta: f64,
-    span: &dyn Fn(f64) -> f64,
-    youngs_modulus: f64,
-    t: f64,
-) -> f64 {
-    let (lump, s_mid) = if i == 0 {
-        (0.5 * zeta, 0.25 * zeta)
-    } else {
-        (zeta, i as f64 * zeta)
-    };
-    youngs_modulus * span(s_mid) * t.powi(3) / 12.0 / lump // eq. (3.19)
+/// The file's fin as the shared fin builder (strips lumped at their centroids).
+pub fn fin_builder(f: &RobotFile) -> FinBuilder {
+    f.fin.builder()
 }
 
 /// Range of each link's joint, rad.
@@ -130,27 +50,14 @@ fn link_reach(f: &RobotFile) -> Vec<f64> {
 /// Build the model of a chain robot.
 pub fn build(f: &RobotFile, opt: &BuildOptions) -> Result<RobotModel, RobotError> {
     let g = &opt.gait;
-    g.validate("gait")?;
-    if !matches!(g.kind, GaitKind::Cpg | GaitKind::Wave | GaitKind::Direct) {
-        return Err(RobotError::Field {
-            field: "gait.kind".into(),
-            value: format!("{:?}", g.kind).to_lowercase(),
-            allowed: "cpg, wave or direct for a chain robot (stroke drives the stiffness fish, monostable and bistable the spine of the bistable fish)".into(),
-        });
-    }
+    check_gait(
+        g,
+        &[GaitKind::Cpg, GaitKind::Wave, GaitKind::Direct],
+        "cpg, wave or direct for a chain robot (stroke drives the stiffness fish, monostable and bistable the spine of the bistable fish)",
+    )?;
     let mut warnings = Vec::new();
-    if g.frequency_hz > f.servo.max_frequency_hz {
-        return Err(RobotError::Field {
-            field: "frequency_hz".into(),
-            value: format!("{}", g.frequency_hz),
-            allowed: format!(
-                "the servos reach at most servo.max_frequency_hz = {} Hz (0 < frequency_hz ≤ {})",
-                f.servo.max_frequency_hz, f.servo.max_frequency_hz
-            ),
-        });
-    }
+    let servo = servo_of(&f.servo, g)?;
     let rho = f.fluid.density_kg_m3;
-    let fluid_on = if rho > 0.0 { 1.0 } else { 0.0 };
     let h = &f.head;
     let (k1, k2) = head_lamb(f);
     let basis = match h.added_mass_basis {
@@ -159,32 +66,23 @@ pub fn build(f: &RobotFile, opt: &BuildOptions) -> Result<RobotModel, RobotError
             rho * 4.0 / 3.0 * PI * (h.length_m / 2.0) * (h.width_m / 2.0) * (h.height_m / 2.0)
         }
     };
-    let mut bodies = vec![Body {
-        name: "head".into(),
-        mass: h.mass_kg,
-        inertia: h.inertia_kg_m2,
-        parent: 0,
-        joint_in_parent: [0.0, 0.0],
-        cm: [0.0, 0.0],
-        tip: [0.5 * h.length_m, 0.0],
-        joint: Joint::Base,
-        fluid: BodyFluid {
-            drag_x: drag_factor(rho, h.friction_coefficient, h.area_x_m2), // eq. (3.12)
-            drag_y: drag_factor(rho, h.drag_coefficient, h.area_y_m2),
-            added_x: k1 * basis, // eq. (3.10)
-            added_y: k2 * basis,
-            added_yaw: h.lamb_k_yaw * h.inertia_kg_m2,
-        }
-        .scaled(fluid_on),
-    }];
-    let servo = servo_of(f);
+    let head = HeadBuilder::new(h.mass_kg, h.inertia_kg_m2, 0.5 * h.length_m)
+        .drag(
+            rho,
+            h.friction_coefficient, // eq. (3.12)
+            h.area_x_m2,
+            h.drag_coefficient,
+            h.area_y_m2,
+        )
+        .added_mass(k1 * basis, k2 * basis, h.lamb_k_yaw * h.inertia_kg_m2) // eq. (3.10)
+        .body(fluid_on(rho));
+    let mut chain = BodyChain::new(head, [-h.joint_offset_m, 0.0], rho);
     let joint_model = opt.joint_model.unwrap_or(f.simulation.joint_model);
     let amp = g.amplitude_deg.to_radians();
     let bias = g.bias_deg.to_radians();
     let mut amplitudes = Vec::new();
     let mut biases = Vec::new();
     let mut actuators = Vec::new();
-    let mut prev_tip = [-h.joint_offset_m, 0.0];
     let t = &f.tail;
     let mut undulating_lengths = Vec::new();
     let mut undulating_channel = 0usize;
@@ -242,21 +140,15 @@ pub fn build(f: &RobotFile, opt: &BuildOptions) -> Result<RobotModel, RobotError
                 rest: bias,
             }
         } else {
-            match joint_model {
-                JointModel::Ideal => Joint::Prescribed { channel },
-                JointModel::Servo => Joint::Servo { channel, servo },
-            }
+            servo_joint(joint_model, channel, servo)
         };
-        let cm = l.cm_offset_m.unwrap_or(0.5 * l.length_m);
         let am = strip_added_mass(rho, l.depth_m, l.length_m, t.added_mass_coefficient); // eq. (3.15)
-        bodies.push(Body {
+        let body = chain.push(Segment {
             name: format!("link{}", i + 1),
             mass: l.mass_kg,
             inertia: l.inertia_kg_m2,
-            parent: i,
-            joint_in_parent: prev_tip,
-            cm: [-cm, 0.0],
-            tip: [-l.length_m, 0.0],
+            length: l.length_m,
+            cm: l.cm_offset_m.unwrap_or(0.5 * l.length_m),
             joint,
             fluid: BodyFluid {
                 drag_x: drag_factor(rho, t.friction_coefficient, l.area_x_m2), // eq. (3.14)
@@ -264,81 +156,23 @@ pub fn build(f: &RobotFile, opt: &BuildOptions) -> Result<RobotModel, RobotError
                 added_x: am,
                 added_y: am,
                 added_yaw: 0.0,
-            }
-            .scaled(fluid_on),
+            },
         });
         actuators.push(Actuator {
-            body: i + 1,
+            body,
             servo,
             transmission: Transmission::Direct,
         });
-        prev_tip = [-l.length_m, 0.0];
     }
-    let fin_first_body = bodies.len();
-    let fin = &f.fin;
-    let q = fin.segments;
-    let zeta = fin.length_m / q as f64;
-    let span =
-        |s: f64| fin.leading_edge_m + (fin.trailing_edge_m - fin.leading_edge_m) * s / fin.length_m;
-    for i in 0..q {
-        let (ha, hb) = (span(i as f64 * zeta), span((i + 1) as f64 * zeta));
-        let area = 0.5 * zeta * (ha + hb);
-        // Centroid of the trapezoid strip from its front edge (τᵢ of eqs. 3.7–3.8).
-        let tau = if ha + hb > 0.0 {
-            zeta * (ha + 2.0 * hb) / (3.0 * (ha + hb))
-        } else {
-            0.5 * zeta
-        };
-        let h_cm = ha + (hb - ha) * tau / zeta;
-        let mass = fin.density_kg_m3 * fin.thickness_m * area;
-        let k = strip_hinge_stiffness(i, zeta, &span, fin.youngs_modulus_pa, fin.thickness_m);
-        let parent = bodies.len() - 1;
-        bodies.push(Body {
-            name: format!("fin{}", i + 1),
-            mass,
-            inertia: mass * (zeta * zeta + fin.thickness_m.powi(2)) / 12.0,
-            parent,
-            joint_in_parent: prev_tip,
-            cm: [-tau, 0.0],
-            tip: [-zeta, 0.0],
-            joint: Joint::Spring {
-                stiffness: k,
-                damping: fin.damping_s * k, // eq. (3.20)
-                rest: 0.0,
-            },
-            fluid: BodyFluid {
-                drag_x: 0.0,
-                drag_y: drag_factor(rho, fin.drag_coefficient, area), // eq. (3.17)
-                added_x: 0.0,
-                added_y: strip_added_mass(rho, h_cm, zeta, fin.added_mass_coefficient),
-                added_yaw: 0.0,
-            }
-            .scaled(fluid_on),
-        });
-        prev_tip = [-zeta, 0.0];
-    }
-    let trailing_edges = fin_trailing_edge(
-        bodies.len() - 1,
-        [-zeta, 0.0],
-        rho,
-        fin.trailing_edge_m,
-        fin.trailing_edge_coefficient,
-    );
-    let current = opt.current_m_s.unwrap_or(f.fluid.current_m_s);
-    let model = Model {
-        bodies,
-        base: if opt.thrust_test {
-            BaseMode::Clamped
-        } else {
-            BaseMode::Floating
-        },
-        current: [current, 0.0],
-        head_force: [0.0, 0.0],
-        point_loads: Vec::new(),
-        tethers: Vec::new(),
+    let fin_first_body = chain.len();
+    let trailing_edges = fin_builder(f).attach(&mut chain, rho);
+    let dynamics = assemble(
+        chain.into_bodies(),
+        opt,
+        &f.fluid,
+        Vec::new(),
         trailing_edges,
-    };
-    let dynamics = Dynamics::new(model)?;
+    )?;
     let gait: Box<dyn Gait> = match g.kind {
         GaitKind::Cpg | GaitKind::Stroke | GaitKind::Monostable | GaitKind::Bistable => {
             // Steering (amplitude, bias) acts on the joints of each role, within their ranges.
@@ -405,4 +239,11 @@ pub fn build(f: &RobotFile, opt: &BuildOptions) -> Result<RobotModel, RobotError
         warnings,
         fin_first_body,
     })
+}
+
+impl RobotFile {
+    /// Build the model of this chain robot (see [`build`]).
+    pub fn build(&self, opt: &BuildOptions) -> Result<RobotModel, RobotError> {
+        build(self, opt)
+    }
 }

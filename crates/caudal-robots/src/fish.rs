@@ -8,17 +8,17 @@
 //! a trajectory that leaves the workspace is refused with the first time and point. Servo
 //! torques come from the mechanism statics by virtual work and give the power of eq. (4.46).
 
-use crate::chain::{check_trailing_edge, fin_trailing_edge, RobotModel};
+use crate::builder::{
+    assemble, check_gait, servo_of, BodyChain, FiveBarSpec, HeadBuilder, Segment,
+};
 use crate::error::{check_positive, check_range, RobotError};
 use crate::gait::{GaitKind, GaitSpec};
+use crate::model::{check_trailing_edge, fin_trailing_edge, BuildOptions, RobotModel};
 use crate::spec::{FluidSpec, JointModel, ServoSpec, SimulationSpec};
-use crate::BuildOptions;
 use caudal_core::beam::{SliderTail, Strip};
-use caudal_core::hydro::{drag_factor, strip_added_mass};
+use caudal_core::hydro::drag_factor;
 use caudal_core::mechanism::FiveBar;
-use caudal_core::{
-    Actuator, BaseMode, Body, BodyFluid, Dynamics, Joint, Model, Servo, Stroke, Transmission,
-};
+use caudal_core::{Actuator, Joint, Servo, Stroke, Transmission};
 use serde::Deserialize;
 use std::f64::consts::TAU;
 
@@ -43,8 +43,8 @@ pub struct FishFile {
     pub spring: LeafSpring,
     /// Caudal fin.
     pub fin: CaudalFin,
-    /// The five-bar mechanism.
-    pub mechanism: MechanismSpec,
+    /// The five-bar mechanism (open cranks; `pivot_offset_m` is δ, the plate's pivot).
+    pub mechanism: FiveBarSpec,
     /// The two servos.
     pub servo: ServoSpec,
     /// Default gait (`kind = "stroke"`).
@@ -86,6 +86,50 @@ pub struct FishHead {
     pub drag_coefficient: f64,
     /// C_m.
     pub added_mass_coefficient: f64,
+}
+
+impl FishHead {
+    /// Check every value against its allowed range.
+    pub fn validate(&self) -> Result<(), RobotError> {
+        check_positive("head.mass_kg", self.mass_kg, 1e4)?;
+        check_positive("head.inertia_kg_m2", self.inertia_kg_m2, 1e3)?;
+        check_positive("head.length_m", self.length_m, 100.0)?;
+        check_positive("head.height_m", self.height_m, 100.0)?;
+        check_range("head.cm_to_pivot_m", self.cm_to_pivot_m, 0.0, self.length_m)?;
+        check_range("head.area_x_m2", self.area_x_m2, 0.0, 100.0)?;
+        check_range("head.area_y_m2", self.area_y_m2, 0.0, 100.0)?;
+        for (n, v) in [
+            ("head.friction_coefficient", self.friction_coefficient),
+            ("head.drag_coefficient", self.drag_coefficient),
+            ("head.added_mass_coefficient", self.added_mass_coefficient),
+        ] {
+            check_range(n, v, 0.0, 100.0)?;
+        }
+        Ok(())
+    }
+
+    /// The head as the shared builder: nose `L₀ − cm_to_pivot_m` ahead of the mass centre,
+    /// drag (eq. 4.32), slender added mass (eq. 4.31) in water of density `density`.
+    pub fn builder(&self, density: f64) -> HeadBuilder {
+        HeadBuilder::new(
+            self.mass_kg,
+            self.inertia_kg_m2,
+            self.length_m - self.cm_to_pivot_m,
+        )
+        .drag(
+            density,
+            self.friction_coefficient,
+            self.area_x_m2,
+            self.drag_coefficient,
+            self.area_y_m2,
+        )
+        .slender(
+            density,
+            self.height_m,
+            self.length_m,
+            self.added_mass_coefficient,
+        )
+    }
 }
 
 /// Rigid plate, clamped spring part and slider (link 1).
@@ -156,40 +200,11 @@ pub struct CaudalFin {
     pub trailing_edge_coefficient: f64,
 }
 
-/// Five-bar geometry (Table 4.1; servo axes assumed, A05).
-#[derive(Clone, Debug, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct MechanismSpec {
-    /// δ: mechanism origin to the spine pivot, m.
-    pub pivot_offset_m: f64,
-    /// d₁, m.
-    pub crank_m: f64,
-    /// d₂, m.
-    pub coupler_m: f64,
-    /// Servo axes at `(0, ∓a)` in the mechanism frame, m.
-    pub servo_half_spacing_m: f64,
-    /// Lower limit of φ₁, degrees.
-    pub phi1_min_deg: f64,
-    /// Upper limit of φ₂, degrees.
-    pub phi2_max_deg: f64,
-}
+/// The stiffness fish's cranks are open (eq. 4.13).
+const CROSSED: bool = false;
 
-impl MechanismSpec {
-    /// The engine's mechanism.
-    pub fn five_bar(&self) -> FiveBar {
-        FiveBar {
-            a1: [0.0, -self.servo_half_spacing_m],
-            b1: [0.0, self.servo_half_spacing_m],
-            crank: self.crank_m,
-            coupler: self.coupler_m,
-            phi1_min: self.phi1_min_deg.to_radians(),
-            phi1_max: f64::INFINITY,
-            phi2_min: f64::NEG_INFINITY,
-            phi2_max: self.phi2_max_deg.to_radians(),
-            crossed: false,
-        }
-    }
-}
+/// What the stiffness fish's gait may be.
+const STROKE_ONLY: &str = "stroke (the stiffness fish drives one angle, eq. 4.9)";
 
 impl FishFile {
     /// The leaf spring as a beam strip.
@@ -217,21 +232,10 @@ impl FishFile {
 
     /// Check every value against its allowed range.
     pub fn validate(&self) -> Result<(), RobotError> {
-        check_range("fluid.density_kg_m3", self.fluid.density_kg_m3, 0.0, 2e4)?;
-        check_positive("fluid.gravity_m_s2", self.fluid.gravity_m_s2, 100.0)?;
+        self.fluid.validate()?;
         check_positive("body_length_m", self.body_length_m, 100.0)?;
-        let h = &self.head;
-        check_positive("head.mass_kg", h.mass_kg, 1e4)?;
-        check_positive("head.inertia_kg_m2", h.inertia_kg_m2, 1e3)?;
-        check_positive("head.length_m", h.length_m, 100.0)?;
-        check_positive("head.height_m", h.height_m, 100.0)?;
-        check_range("head.cm_to_pivot_m", h.cm_to_pivot_m, 0.0, h.length_m)?;
-        check_range("head.area_x_m2", h.area_x_m2, 0.0, 100.0)?;
-        check_range("head.area_y_m2", h.area_y_m2, 0.0, 100.0)?;
+        self.head.validate()?;
         for (n, v) in [
-            ("head.friction_coefficient", h.friction_coefficient),
-            ("head.drag_coefficient", h.drag_coefficient),
-            ("head.added_mass_coefficient", h.added_mass_coefficient),
             (
                 "plate.friction_coefficient",
                 self.plate.friction_coefficient,
@@ -283,32 +287,15 @@ impl FishFile {
         check_positive("fin.mass_kg", f.mass_kg, 100.0)?;
         check_range("fin.load_arm_m", f.load_arm_m, 0.0, f.length_m)?;
         check_trailing_edge(f.trailing_edge_coefficient)?;
-        let m = &self.mechanism;
-        check_range("mechanism.pivot_offset_m", m.pivot_offset_m, -1.0, 1.0)?;
-        check_positive("mechanism.crank_m", m.crank_m, 10.0)?;
-        check_positive("mechanism.coupler_m", m.coupler_m, 10.0)?;
-        check_positive(
-            "mechanism.servo_half_spacing_m",
-            m.servo_half_spacing_m,
-            10.0,
-        )?;
-        check_range("mechanism.phi1_min_deg", m.phi1_min_deg, -180.0, 180.0)?;
-        check_range("mechanism.phi2_max_deg", m.phi2_max_deg, -180.0, 180.0)?;
-        let sv = &self.servo;
-        check_positive("servo.no_load_speed_rpm", sv.no_load_speed_rpm, 1e5)?;
-        check_positive("servo.stall_torque_n_m", sv.stall_torque_n_m, 1e4)?;
-        check_positive("servo.supply_voltage_v", sv.supply_voltage_v, 1e3)?;
-        check_range("servo.idle_current_a", sv.idle_current_a, 0.0, 100.0)?;
-        check_positive("servo.max_frequency_hz", sv.max_frequency_hz, 100.0)?;
-        self.gait.validate("gait")?;
-        if self.gait.kind != GaitKind::Stroke {
-            return Err(RobotError::Field {
-                field: "gait.kind".into(),
-                value: format!("{:?}", self.gait.kind).to_lowercase(),
-                allowed: "stroke (the stiffness fish drives one angle, eq. 4.9)".into(),
-            });
-        }
-        Ok(())
+        self.mechanism.validate()?;
+        self.servo.validate()?;
+        self.simulation.validate()?;
+        check_gait(&self.gait, &[GaitKind::Stroke], STROKE_ONLY)
+    }
+
+    /// The five-bar (open cranks, eq. 4.13).
+    pub fn five_bar(&self) -> FiveBar {
+        self.mechanism.five_bar(CROSSED)
     }
 
     /// The servo's electrical model.
@@ -329,7 +316,7 @@ impl FishFile {
 
     /// Check that the end-point arc of gait `g` stays in the workspace (eqs. 4.8–4.13).
     pub fn check_reach(&self, g: &GaitSpec) -> Result<(), RobotError> {
-        let mech = self.mechanism.five_bar();
+        let mech = self.mechanism.five_bar(CROSSED);
         let d0 = self.slider().d0(self.spring.free_length_m);
         let delta = self.mechanism.pivot_offset_m;
         let stroke = Self::stroke(g);
@@ -362,14 +349,7 @@ impl FishFile {
     /// Build the engine model.
     pub fn build(&self, opt: &BuildOptions) -> Result<RobotModel, RobotError> {
         let g = &opt.gait;
-        g.validate("gait")?;
-        if g.kind != GaitKind::Stroke {
-            return Err(RobotError::Field {
-                field: "gait.kind".into(),
-                value: format!("{:?}", g.kind).to_lowercase(),
-                allowed: "stroke (the stiffness fish drives one angle, eq. 4.9)".into(),
-            });
-        }
+        check_gait(g, &[GaitKind::Stroke], STROKE_ONLY)?;
         if opt.joint_model.unwrap_or(self.simulation.joint_model) == JointModel::Servo {
             return Err(RobotError::Field {
                 field: "simulation.joint_model".into(),
@@ -377,113 +357,72 @@ impl FishFile {
                 allowed: "ideal (the five-bar's servos are not modelled as torque sources)".into(),
             });
         }
-        if g.frequency_hz > self.servo.max_frequency_hz {
-            return Err(RobotError::field(
-                "frequency_hz",
-                g.frequency_hz,
-                format!(
-                    "0 < frequency_hz ≤ servo.max_frequency_hz = {}",
-                    self.servo.max_frequency_hz
-                ),
-            ));
-        }
+        let servo = servo_of(&self.servo, g)?;
         self.check_reach(g)?;
         let rho = self.fluid.density_kg_m3;
-        let on = if rho > 0.0 { 1.0 } else { 0.0 };
         let ls = self.spring.free_length_m;
         let slider = self.slider();
         let d0 = slider.d0(ls);
         let (l1, l2) = slider.prbm_lengths(ls); // eqs. (4.14), (4.15)
         let ks = self.strip().prbm_spring(ls); // eq. (4.16)
         let h = &self.head;
-        let head = Body {
-            name: "head".into(),
-            mass: h.mass_kg,
-            inertia: h.inertia_kg_m2,
-            parent: 0,
-            joint_in_parent: [0.0, 0.0],
-            cm: [0.0, 0.0],
-            tip: [h.length_m - h.cm_to_pivot_m, 0.0],
-            joint: Joint::Base,
-            fluid: {
-                let ay = strip_added_mass(rho, h.height_m, h.length_m, h.added_mass_coefficient);
-                BodyFluid {
-                    drag_x: drag_factor(rho, h.friction_coefficient, h.area_x_m2), // eq. (4.32)
-                    drag_y: drag_factor(rho, h.drag_coefficient, h.area_y_m2),
-                    added_x: 0.0,
-                    added_y: ay, // eq. (4.31)
-                    added_yaw: ay * h.length_m * h.length_m / 12.0,
-                }
-                .scaled(on)
-            },
-        };
+        let head = h.builder(rho).body(crate::builder::fluid_on(rho));
+        let mut chain = BodyChain::new(head, [-h.cm_to_pivot_m, 0.0], rho);
         let p = &self.plate;
-        let plate = Body {
+        let plate = chain.push(Segment {
             name: "plate".into(),
             mass: p.mass_kg,
             inertia: p.mass_kg * l1 * l1 / 12.0,
-            parent: 0,
-            joint_in_parent: [-h.cm_to_pivot_m, 0.0],
-            cm: [-0.5 * l1, 0.0],
-            tip: [-l1, 0.0],
+            length: l1,
+            cm: 0.5 * l1,
             joint: Joint::Prescribed { channel: 0 },
-            fluid: BodyFluid {
-                drag_x: drag_factor(rho, p.friction_coefficient, p.thickness_m * p.height_m),
-                drag_y: drag_factor(rho, p.drag_coefficient, l1 * p.height_m),
-                added_x: 0.0,
-                added_y: strip_added_mass(rho, p.height_m, l1, p.added_mass_coefficient),
-                added_yaw: 0.0,
-            }
-            .scaled(on),
-        };
+            fluid: Segment::strip_fluid(
+                rho,
+                drag_factor(rho, p.friction_coefficient, p.thickness_m * p.height_m),
+                p.drag_coefficient,
+                l1 * p.height_m,
+                p.height_m,
+                l1,
+                p.added_mass_coefficient,
+            ),
+        });
         let f = &self.fin;
-        let arm = 0.5 * ls + f.load_arm_m;
-        let tail = Body {
+        let fin = chain.push(Segment {
             name: "fin".into(),
             mass: f.mass_kg,
             inertia: f.mass_kg * f.length_m * f.length_m / 12.0,
-            parent: 1,
-            joint_in_parent: [-l1, 0.0],
-            cm: [-arm, 0.0],
-            tip: [-l2, 0.0],
+            length: l2,
+            cm: 0.5 * ls + f.load_arm_m,
             joint: Joint::Spring {
                 stiffness: ks,
                 damping: self.spring.damping_s * ks,
                 rest: 0.0,
             },
-            fluid: BodyFluid {
-                drag_x: 0.0,
-                drag_y: drag_factor(rho, f.drag_coefficient, f.area_m2),
-                added_x: 0.0,
-                added_y: strip_added_mass(rho, f.span_m, f.length_m, f.added_mass_coefficient),
-                added_yaw: 0.0,
-            }
-            .scaled(on),
-        };
+            fluid: Segment::strip_fluid(
+                rho,
+                0.0,
+                f.drag_coefficient,
+                f.area_m2,
+                f.span_m,
+                f.length_m,
+                f.added_mass_coefficient,
+            ),
+        });
         let trailing_edges =
-            fin_trailing_edge(2, [-l2, 0.0], rho, f.span_m, f.trailing_edge_coefficient);
-        let current = opt.current_m_s.unwrap_or(self.fluid.current_m_s);
-        let model = Model {
-            bodies: vec![head, plate, tail],
-            base: if opt.thrust_test {
-                BaseMode::Clamped
-            } else {
-                BaseMode::Floating
-            },
-            current: [current, 0.0],
-            head_force: [0.0, 0.0],
-            point_loads: Vec::new(),
-            tethers: Vec::new(),
+            fin_trailing_edge(fin, [-l2, 0.0], rho, f.span_m, f.trailing_edge_coefficient);
+        let dynamics = assemble(
+            chain.into_bodies(),
+            opt,
+            &self.fluid,
+            Vec::new(),
             trailing_edges,
-        };
-        let dynamics = Dynamics::new(model)?;
-        let servo = self.servo();
+        )?;
         let actuators = vec![Actuator {
-            body: 1,
+            body: plate,
             servo,
             transmission: Transmission::Slider {
-                mechanism: self.mechanism.five_bar(),
-                pivot: [self.mechanism.pivot_offset_m, 0.0],
+                mechanism: self.mechanism.five_bar(CROSSED),
+                pivot: self.mechanism.pivot(),
                 radius: d0,
             },
         }];
@@ -510,7 +449,8 @@ impl FishFile {
             v0: vec![0.0; nd],
             sim,
             warnings,
-            fin_first_body: 2,
+            fin_first_body: fin,
         })
     }
 }
+crate::robot_kind!(FishFile, "stiffness-fish");

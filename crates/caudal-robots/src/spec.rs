@@ -49,6 +49,16 @@ pub struct FluidSpec {
     pub current_m_s: f64,
 }
 
+impl FluidSpec {
+    /// Check every value against its allowed range.
+    pub fn validate(&self) -> Result<(), RobotError> {
+        check_range("fluid.density_kg_m3", self.density_kg_m3, 0.0, 2000.0)?;
+        check_positive("fluid.gravity_m_s2", self.gravity_m_s2, 100.0)?;
+        check_range("fluid.current_m_s", self.current_m_s, -5.0, 5.0)?;
+        Ok(())
+    }
+}
+
 fn default_g() -> f64 {
     9.81
 }
@@ -184,6 +194,35 @@ pub struct FinSpec {
     pub trailing_edge_coefficient: f64,
 }
 
+impl FinSpec {
+    /// Check every value against its allowed range.
+    pub fn validate(&self) -> Result<(), RobotError> {
+        check_positive("fin.leading_edge_m", self.leading_edge_m, 10.0)?;
+        check_positive("fin.length_m", self.length_m, 10.0)?;
+        check_range("fin.trailing_edge_m", self.trailing_edge_m, 0.0, 10.0)?;
+        check_positive("fin.thickness_m", self.thickness_m, 0.1)?;
+        check_positive("fin.youngs_modulus_pa", self.youngs_modulus_pa, 1e13)?;
+        check_positive("fin.density_kg_m3", self.density_kg_m3, 3e4)?;
+        if self.segments == 0 || self.segments > 64 {
+            return Err(RobotError::field(
+                "fin.segments",
+                self.segments as f64,
+                "1 ≤ fin.segments ≤ 64",
+            ));
+        }
+        check_range("fin.damping_s", self.damping_s, 0.0, 10.0)?;
+        check_range("fin.drag_coefficient", self.drag_coefficient, 0.0, 10.0)?;
+        check_range(
+            "fin.added_mass_coefficient",
+            self.added_mass_coefficient,
+            0.0,
+            10.0,
+        )?;
+        crate::model::check_trailing_edge(self.trailing_edge_coefficient)?;
+        Ok(())
+    }
+}
+
 /// The servos (Sec. 3.1.1) and their electrical model.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -253,6 +292,21 @@ impl Default for SimulationSpec {
 }
 
 impl SimulationSpec {
+    /// Check every value against its allowed range.
+    pub fn validate(&self) -> Result<(), RobotError> {
+        check_positive("simulation.duration_s", self.duration_s, 1e6)?;
+        check_range("simulation.rtol", self.rtol, 1e-12, 0.1)?;
+        check_positive("simulation.atol", self.atol, 1.0)?;
+        if self.samples_per_cycle < 4 || self.samples_per_cycle > 10_000 {
+            return Err(RobotError::field(
+                "simulation.samples_per_cycle",
+                self.samples_per_cycle as f64,
+                "4 ≤ simulation.samples_per_cycle ≤ 10000",
+            ));
+        }
+        Ok(())
+    }
+
     /// The engine's simulation options for these settings.
     pub fn options(&self) -> caudal_core::SimOptions {
         caudal_core::SimOptions {
@@ -268,6 +322,27 @@ impl SimulationSpec {
 }
 
 impl ServoSpec {
+    /// Check every value against its allowed range.
+    pub fn validate(&self) -> Result<(), RobotError> {
+        check_positive("servo.no_load_speed_rpm", self.no_load_speed_rpm, 1e5)?;
+        check_positive("servo.stall_torque_n_m", self.stall_torque_n_m, 1e4)?;
+        check_positive("servo.supply_voltage_v", self.supply_voltage_v, 1e3)?;
+        check_range("servo.idle_current_a", self.idle_current_a, 0.0, 100.0)?;
+        check_positive("servo.max_frequency_hz", self.max_frequency_hz, 100.0)?;
+        check_positive(
+            "servo.position_gain_n_m_per_rad",
+            self.position_gain_n_m_per_rad,
+            1e5,
+        )?;
+        check_range(
+            "servo.rate_gain_n_m_s_per_rad",
+            self.rate_gain_n_m_s_per_rad,
+            0.0,
+            1e4,
+        )?;
+        Ok(())
+    }
+
     /// The engine's servo (electrical model and position-loop gains).
     pub fn servo(&self) -> caudal_core::Servo {
         caudal_core::Servo {
@@ -303,10 +378,7 @@ pub fn load(path: &Path) -> Result<RobotFile, RobotError> {
 impl RobotFile {
     /// Check every value against its allowed range.
     pub fn validate(&self) -> Result<(), RobotError> {
-        let fl = &self.fluid;
-        check_range("fluid.density_kg_m3", fl.density_kg_m3, 0.0, 2000.0)?;
-        check_positive("fluid.gravity_m_s2", fl.gravity_m_s2, 100.0)?;
-        check_range("fluid.current_m_s", fl.current_m_s, -5.0, 5.0)?;
+        self.fluid.validate()?;
         let h = &self.head;
         check_positive("head.mass_kg", h.mass_kg, 1e4)?;
         check_positive("head.inertia_kg_m2", h.inertia_kg_m2, 1e3)?;
@@ -364,69 +436,16 @@ impl RobotFile {
                 check_range(&f("cm_offset_m"), c, 0.0, l.length_m)?;
             }
         }
-        let fin = &self.fin;
-        check_positive("fin.leading_edge_m", fin.leading_edge_m, 10.0)?;
-        check_positive("fin.length_m", fin.length_m, 10.0)?;
-        check_range("fin.trailing_edge_m", fin.trailing_edge_m, 0.0, 10.0)?;
-        check_positive("fin.thickness_m", fin.thickness_m, 0.1)?;
-        check_positive("fin.youngs_modulus_pa", fin.youngs_modulus_pa, 1e13)?;
-        check_positive("fin.density_kg_m3", fin.density_kg_m3, 3e4)?;
-        if fin.segments == 0 || fin.segments > 64 {
-            return Err(RobotError::field(
-                "fin.segments",
-                fin.segments as f64,
-                "1 ≤ fin.segments ≤ 64",
-            ));
-        }
-        check_range("fin.damping_s", fin.damping_s, 0.0, 10.0)?;
-        check_range("fin.drag_coefficient", fin.drag_coefficient, 0.0, 10.0)?;
-        check_range(
-            "fin.added_mass_coefficient",
-            fin.added_mass_coefficient,
-            0.0,
-            10.0,
-        )?;
-        crate::chain::check_trailing_edge(fin.trailing_edge_coefficient)?;
-        let s = &self.servo;
-        check_positive("servo.no_load_speed_rpm", s.no_load_speed_rpm, 1e5)?;
-        check_positive("servo.stall_torque_n_m", s.stall_torque_n_m, 1e4)?;
-        check_positive("servo.supply_voltage_v", s.supply_voltage_v, 1e3)?;
-        check_range("servo.idle_current_a", s.idle_current_a, 0.0, 100.0)?;
-        check_positive("servo.max_frequency_hz", s.max_frequency_hz, 100.0)?;
-        check_positive(
-            "servo.position_gain_n_m_per_rad",
-            s.position_gain_n_m_per_rad,
-            1e5,
-        )?;
-        check_range(
-            "servo.rate_gain_n_m_s_per_rad",
-            s.rate_gain_n_m_s_per_rad,
-            0.0,
-            1e4,
-        )?;
-        let sim = &self.simulation;
-        check_positive("simulation.duration_s", sim.duration_s, 1e6)?;
-        check_range("simulation.rtol", sim.rtol, 1e-12, 0.1)?;
-        check_positive("simulation.atol", sim.atol, 1.0)?;
-        if sim.samples_per_cycle < 4 || sim.samples_per_cycle > 10_000 {
-            return Err(RobotError::field(
-                "simulation.samples_per_cycle",
-                sim.samples_per_cycle as f64,
-                "4 ≤ simulation.samples_per_cycle ≤ 10000",
-            ));
-        }
+        self.fin.validate()?;
+        self.servo.validate()?;
+        self.simulation.validate()?;
         self.gait.validate("gait")?;
         Ok(())
     }
 
     /// Robot mass (head, links and fin), kg.
     pub fn mass(&self) -> f64 {
-        let fin = &self.fin;
-        let fin_mass = fin.density_kg_m3
-            * fin.thickness_m
-            * 0.5
-            * (fin.leading_edge_m + fin.trailing_edge_m)
-            * fin.length_m;
+        let fin_mass = self.fin.builder().mass();
         self.head.mass_kg + self.links.iter().map(|l| l.mass_kg).sum::<f64>() + fin_mass
     }
 

@@ -5,14 +5,17 @@
 
 use caudal_core::cbcm::{Cbcm, CbcmSolver};
 use caudal_core::{Gait, JointCommand, SimOptions, Simulator};
-use caudal_robots::{load_robot, BistableFile, BuildOptions, GaitKind, GaitSpec, Robot};
+use caudal_robots::{load_robot, BistableFile, BuildOptions, GaitKind, GaitSpec};
 use std::path::Path;
 
 fn fish() -> BistableFile {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/bistable-fish.toml");
-    match load_robot(&p).expect("bundled robot file loads") {
-        Robot::BistableFish(f) => f,
-        other => panic!("not a bistable fish: {}", other.name()),
+    match load_robot(&p)
+        .expect("bundled robot file loads")
+        .into_kind::<BistableFile>()
+    {
+        Ok(f) => f,
+        Err(other) => panic!("not a bistable fish: {}", other.name()),
     }
 }
 
@@ -55,7 +58,7 @@ fn slow_shape(f: &BistableFile, g: GaitSpec) -> Vec<[f64; 2]> {
     gait.commands(t_end, &[], &mut cmd);
     let d = sim.dynamics_mut();
     d.kinematics(&q, &v, None, &cmd);
-    let o = [-f.head.cm_to_mechanism_m - f.mechanism.spine_offset_m, 0.0];
+    let o = [-f.head.cm_to_mechanism_m - f.mechanism.pivot_offset_m, 0.0];
     (1..=f.spine.segments + 1)
         .map(|b| {
             // Node b−1 is the joint of body b; the last node is the spine's end.
@@ -87,7 +90,7 @@ fn slow_monostable_drive_passes_through_the_cbcm_shape() {
     let nodes = slow_shape(&f, g.clone());
     let drive = f.drive(&g).expect("drive");
     let (e, _) = drive.point(extreme(&g));
-    let end = [e[0] - f.mechanism.spine_offset_m, e[1]];
+    let end = [e[0] - f.mechanism.pivot_offset_m, e[1]];
     let beam = Cbcm::new(f.spine.length_m, f.spine_ei(), f.spine.segments).expect("beam");
     let sol = CbcmSolver::new(beam)
         .solve_end_point(end)
@@ -215,7 +218,7 @@ fn slow_bistable_stroke_snaps_near_the_predicted_angle() {
     assert!(!flips.is_empty(), "the spine never snapped");
     let k = flips[0];
     let (e, _) = drive.point(tr.t[k]);
-    let chord = (e[1]).atan2(e[0] - f.mechanism.spine_offset_m).abs();
+    let chord = (e[1]).atan2(e[0] - f.mechanism.pivot_offset_m).abs();
     let snap = f.snap_angle(dl).expect("snap");
     assert!(
         chord > 0.85 * snap && chord < 1.06 * snap,

@@ -5,14 +5,17 @@
 use caudal_core::metrics::{summarize, MetricInputs, Summary};
 use caudal_core::{SimOptions, Simulator};
 use caudal_robots::spec::JointModel;
-use caudal_robots::{load_robot, BistableFile, BuildOptions, GaitKind, Robot};
+use caudal_robots::{load_robot, BistableFile, BuildOptions, GaitKind};
 use std::path::Path;
 
 fn wide_fish() -> BistableFile {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/bistable-fish-wide.toml");
-    match load_robot(&p).expect("bundled robot file loads") {
-        Robot::BistableFish(f) => f,
-        other => panic!("not a bistable fish: {}", other.name()),
+    match load_robot(&p)
+        .expect("bundled robot file loads")
+        .into_kind::<BistableFile>()
+    {
+        Ok(f) => f,
+        Err(other) => panic!("not a bistable fish: {}", other.name()),
     }
 }
 

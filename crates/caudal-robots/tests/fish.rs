@@ -5,15 +5,18 @@
 
 use caudal_core::beam::Strip;
 use caudal_core::{summarize, Coord, MetricInputs, PointLoad, SimOptions, Simulator, Stroke};
-use caudal_robots::{load_robot, BuildOptions, FishFile, GaitKind, GaitSpec, Robot};
+use caudal_robots::{load_robot, BuildOptions, FishFile, GaitKind, GaitSpec};
 use std::f64::consts::TAU;
 use std::path::Path;
 
 fn fish() -> FishFile {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/stiffness-fish.toml");
-    match load_robot(&p).expect("bundled robot file loads") {
-        Robot::StiffnessFish(f) => f,
-        other => panic!("not a stiffness fish: {}", other.name()),
+    match load_robot(&p)
+        .expect("bundled robot file loads")
+        .into_kind::<FishFile>()
+    {
+        Ok(f) => f,
+        Err(other) => panic!("not a stiffness fish: {}", other.name()),
     }
 }
 

@@ -95,7 +95,7 @@ fn run(
     let mut c = Case::with_gait(g);
     c.thrust_test = thrust;
     c.duration_s = Some(duration);
-    let out = run_robot(&Robot::BistableFish(fish.clone()), &c)?;
+    let out = run_robot(&Robot::new(fish.clone()), &c)?;
     Ok((out.summary, out.body_length))
 }
 

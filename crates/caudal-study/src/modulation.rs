@@ -245,7 +245,7 @@ fn rule_with_progress(
     let runs: Vec<Result<(f64, f64), StudyError>> = ls_grid_m
         .par_iter()
         .map(|&ls| {
-            let robot = Robot::StiffnessFish(with_free_length(fish, ls));
+            let robot = Robot::new(with_free_length(fish, ls));
             let r = run_robot(&robot, &case).map(|o| {
                 let s = &o.summary;
                 (s.speed, s.cot_specific.unwrap_or(f64::INFINITY))
@@ -684,9 +684,9 @@ impl ModulationStudy {
         }
         let dir = path.parent().unwrap_or(Path::new("."));
         let robot_path = dir.join(&spec.robot);
-        let fish = match caudal_robots::load_robot(&robot_path)? {
-            Robot::StiffnessFish(f) => f,
-            Robot::Chain(_) | Robot::BistableFish(_) => {
+        let fish = match caudal_robots::load_robot(&robot_path)?.into_kind::<FishFile>() {
+            Ok(f) => f,
+            Err(_) => {
                 return Err(StudyError::Robot(RobotError::Field {
                     field: "robot".into(),
                     value: spec.robot.display().to_string(),

@@ -107,7 +107,7 @@ use caudal_core::{Actuator, Trajectory, Transmission};
 use caudal_lab::data::PowerLog;
 use caudal_lab::motive::{write_motive, MotiveWriteOptions};
 use caudal_lab::{ForceLog, MotionTake, MotorChannel, PointTrack, PoseTrack};
-use caudal_robots::{BuildOptions, GaitKind, GaitSpec, Robot, RobotError};
+use caudal_robots::{BuildOptions, GaitKind, GaitSpec, Robot, RobotError, RobotFile};
 use serde::Deserialize;
 use std::f64::consts::{PI, TAU};
 use std::fmt::Write as _;
@@ -838,12 +838,12 @@ fn round_clean(v: f64) -> f64 {
 }
 
 fn coefficients_of(robot: &Robot) -> Vec<(String, f64)> {
-    match robot {
-        Robot::Chain(f) => Coefficient::ALL
+    match robot.get::<RobotFile>() {
+        Some(f) => Coefficient::ALL
             .iter()
             .map(|c| (c.name().to_string(), c.get(f)))
             .collect(),
-        _ => Vec::new(),
+        None => Vec::new(),
     }
 }
 

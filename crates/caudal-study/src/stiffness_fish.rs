@@ -75,7 +75,7 @@ fn run(fish: &FishFile, a: f64, f: f64, ls_mm: f64, duration: f64) -> Result<Sum
     g.bias_deg = 0.0;
     let mut c = Case::with_gait(g);
     c.duration_s = Some(duration);
-    Ok(run_robot(&Robot::StiffnessFish(fish), &c)?.summary)
+    Ok(run_robot(&Robot::new(fish), &c)?.summary)
 }
 
 fn rel(c: f64, t: f64) -> Option<f64> {

@@ -25,7 +25,7 @@
 
 use crate::case::{run_robot, Case, StudyError};
 use caudal_robots::spec::JointModel;
-use caudal_robots::{robot_from_table, Robot, RobotError};
+use caudal_robots::{robot_from_table, Robot, RobotError, RobotFile};
 use rayon::prelude::*;
 use serde::Deserialize;
 use std::collections::{BTreeMap, HashSet};
@@ -395,7 +395,7 @@ impl Study {
             other => other,
         };
         let mut robot = robot_from_table(t, &self.robot_path).map_err(with_params)?;
-        if let (Some(s), Robot::Chain(file)) = (area, &mut robot) {
+        if let (Some(s), Some(file)) = (area, robot.get_mut::<RobotFile>()) {
             file.fin.trailing_edge_m = 2.0 * s / file.fin.length_m - file.fin.leading_edge_m; // Sec. 3.6
             if file.fin.trailing_edge_m < 0.0 {
                 return Err(bad(

@@ -4,7 +4,7 @@
 //! the first mode that swims. Found as the "collapse" of the γ = 6 cm study at 3.5–4 Hz; the
 //! study now ramps over 3 s (studies/bistable-fish-monostable.toml).
 
-use caudal_robots::{load_robot, GaitKind, Robot};
+use caudal_robots::{load_robot, BistableFile, GaitKind};
 use caudal_study::{run_robot, Case};
 use std::path::Path;
 
@@ -13,7 +13,7 @@ use std::path::Path;
 fn last_second(ramp_s: f64) -> (f64, f64, f64) {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/bistable-fish-wide.toml");
     let robot = load_robot(&p).expect("bundled robot");
-    let Robot::BistableFish(_) = &robot else {
+    let Some(_) = robot.get::<BistableFile>() else {
         panic!("not a bistable fish")
     };
     let mut g = robot.gait().clone();

@@ -3,7 +3,7 @@
 //! rule of eqs. (4.47)–(4.48) picks the maximum of a δ that never exceeds one.
 
 use caudal_core::{Simulator, Stroke};
-use caudal_robots::{load_robot, BuildOptions, FishFile, GaitKind, GaitSpec, Robot};
+use caudal_robots::{load_robot, BuildOptions, FishFile, GaitKind, GaitSpec};
 use caudal_study::modulation::{
     run_protocol, stiffness_rule, Phase, ProtocolOptions, ProtocolResult,
 };
@@ -12,9 +12,9 @@ use std::path::Path;
 
 fn fish() -> FishFile {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/stiffness-fish.toml");
-    match load_robot(&p).expect("robot file") {
-        Robot::StiffnessFish(f) => f,
-        _ => panic!("stiffness-fish.toml is not a stiffness fish"),
+    match load_robot(&p).expect("robot file").into_kind::<FishFile>() {
+        Ok(f) => f,
+        Err(_) => panic!("stiffness-fish.toml is not a stiffness fish"),
     }
 }
 
