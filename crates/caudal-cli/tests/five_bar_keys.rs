@@ -5,9 +5,15 @@ use std::process::Command;
 
 #[test]
 fn old_five_bar_key_exits_2_naming_the_new_key() {
-    let src = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/bistable-fish-wide.toml");
+    let src = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../robots/bistable-fish-wide.toml"
+    );
     let text = std::fs::read_to_string(src).expect("bundled robot");
-    assert!(text.contains("\nservo_half_spacing_m ="), "the bundled file uses the new key");
+    assert!(
+        text.contains("\nservo_half_spacing_m ="),
+        "the bundled file uses the new key"
+    );
     let old = text.replace("\nservo_half_spacing_m =", "\nservo_y_m =");
     let dir = std::env::temp_dir().join(format!("caudal-five-bar-keys-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");

@@ -65,7 +65,10 @@ fn json_rows_cover_every_free_length_and_their_amplitudes_are_reachable() {
     assert_eq!(num(&v, "full_range_max_amplitude_deg"), min_amp);
 
     // Recheck three rows with the library.
-    let f = match caudal_robots::load_robot(std::path::Path::new(FISH)).expect("robot loads").into_kind::<caudal_robots::FishFile>() {
+    let f = match caudal_robots::load_robot(std::path::Path::new(FISH))
+        .expect("robot loads")
+        .into_kind::<caudal_robots::FishFile>()
+    {
         Ok(f) => f,
         Err(_) => panic!("{FISH} is not a stiffness fish"),
     };

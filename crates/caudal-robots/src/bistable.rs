@@ -416,7 +416,11 @@ impl BistableFile {
         Ok(RobotModel {
             dynamics,
             gait: if servo_model {
-                Box::new(ServoSpine::new(drive, self.mechanism.five_bar(CROSSED), &servo))
+                Box::new(ServoSpine::new(
+                    drive,
+                    self.mechanism.five_bar(CROSSED),
+                    &servo,
+                ))
             } else {
                 Box::new(drive)
             },

@@ -12,9 +12,7 @@ use crate::model::{fin_trailing_edge, BuildOptions};
 use crate::spec::{FinSpec, FluidSpec, JointModel, ServoSpec};
 use caudal_core::hydro::{drag_factor, strip_added_mass};
 use caudal_core::mechanism::FiveBar;
-use caudal_core::{
-    BaseMode, Body, BodyFluid, Dynamics, Joint, Model, Servo, Tether, TrailingEdge,
-};
+use caudal_core::{BaseMode, Body, BodyFluid, Dynamics, Joint, Model, Servo, Tether, TrailingEdge};
 use serde::Deserialize;
 
 /// The factor that switches every fluid load off in vacuum (density 0).
@@ -54,7 +52,14 @@ impl HeadBuilder {
     }
 
     /// Quadratic drag: axial `½ρ C_f S_x`, lateral `½ρ C_d S_y` (eqs. 3.12, 4.32).
-    pub fn drag(mut self, density: f64, friction: f64, area_x: f64, drag: f64, area_y: f64) -> Self {
+    pub fn drag(
+        mut self,
+        density: f64,
+        friction: f64,
+        area_x: f64,
+        drag: f64,
+        area_y: f64,
+    ) -> Self {
         self.fluid.drag_x = drag_factor(density, friction, area_x);
         self.fluid.drag_y = drag_factor(density, drag, area_y);
         self
@@ -416,7 +421,12 @@ pub enum FiveBarKeyError {
 impl TryFrom<FiveBarKeys> for FiveBarSpec {
     type Error = FiveBarKeyError;
     fn try_from(k: FiveBarKeys) -> Result<Self, Self::Error> {
-        let old = [k.servo_y_m, k.spine_offset_m, k.theta1_max_deg, k.theta2_min_deg];
+        let old = [
+            k.servo_y_m,
+            k.spine_offset_m,
+            k.theta1_max_deg,
+            k.theta2_min_deg,
+        ];
         for ((o, n), v) in RENAMED_FIVE_BAR_KEYS.iter().zip(old) {
             if v.is_some() {
                 return Err(FiveBarKeyError::Renamed { old: o, new: n });

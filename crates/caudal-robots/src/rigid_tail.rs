@@ -145,7 +145,13 @@ impl RigidTailFile {
         });
         let fin_first_body = chain.len();
         let trailing_edges = self.fin.builder().attach(&mut chain, rho);
-        let dynamics = assemble(chain.into_bodies(), opt, &self.fluid, Vec::new(), trailing_edges)?;
+        let dynamics = assemble(
+            chain.into_bodies(),
+            opt,
+            &self.fluid,
+            Vec::new(),
+            trailing_edges,
+        )?;
         let gait = Cpg::new(CpgParams {
             frequency: g.frequency_hz,
             amplitude: vec![amp],

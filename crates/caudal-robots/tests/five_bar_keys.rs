@@ -33,7 +33,8 @@ fn old_five_bar_keys_are_refused_naming_the_new_ones() {
             let msg = e.to_string();
             assert!(matches!(e, RobotError::Parse { .. }), "{msg}");
             assert!(
-                msg.contains(&format!("mechanism.{old}")) && msg.contains(&format!("mechanism.{new}")),
+                msg.contains(&format!("mechanism.{old}"))
+                    && msg.contains(&format!("mechanism.{new}")),
                 "{file}: {msg}"
             );
         }

@@ -63,13 +63,19 @@ fn rigid_tail_fish_swims_forward_in_water() {
         x1 - x0
     );
     let late = &tr.u[tr.u.len() / 2..];
-    assert!(late.iter().sum::<f64>() / late.len() as f64 > 0.0, "mean surge speed ≤ 0");
+    assert!(
+        late.iter().sum::<f64>() / late.len() as f64 > 0.0,
+        "mean surge speed ≤ 0"
+    );
 }
 
 #[test]
 fn rigid_tail_fish_in_vacuum_keeps_its_mass_centre() {
     let mut r = robot();
-    r.get_mut::<RigidTailFile>().expect("rigid tail").fluid.density_kg_m3 = 0.0;
+    r.get_mut::<RigidTailFile>()
+        .expect("rigid tail")
+        .fluid
+        .density_kg_m3 = 0.0;
     let m = built(&r);
     // The mass centre at rest, before the first step.
     let mut start = built(&r);
