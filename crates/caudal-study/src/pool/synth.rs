@@ -6,7 +6,7 @@ use super::{PoolError, PoolOptions, PoolRun, PoolTruth, RunConditions, RunFiles,
 use crate::case::{run_robot, Case};
 use crate::identify::Coefficient;
 use caudal_core::rng::SeededRng;
-use caudal_robots::{BuildOptions, Robot};
+use caudal_robots::{BuildOptions, Robot, RobotFile};
 use std::path::PathBuf;
 
 /// Noise streams, one per signal.
@@ -139,11 +139,11 @@ pub fn synthesize_run(
 
 /// The hydrodynamic coefficients of a chain robot (dotted names); none for the others.
 fn coefficients_of(robot: &Robot) -> Vec<(String, f64)> {
-    match robot {
-        Robot::Chain(f) => Coefficient::ALL
+    match robot.get::<RobotFile>() {
+        Some(f) => Coefficient::ALL
             .iter()
             .map(|c| (c.name().to_string(), c.get(f)))
             .collect(),
-        _ => Vec::new(),
+        None => Vec::new(),
     }
 }
