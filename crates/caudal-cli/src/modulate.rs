@@ -9,11 +9,11 @@
 use crate::sweep::num;
 use crate::{classify, UserError};
 use anyhow::Result;
+use caudal_io::{BarCategory, BarPanel, Cell};
 use caudal_study::modulation::{run_study, CaseRun, LoadedModulation, ModulationResults};
 use caudal_study::ModulationStudy;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{json, Value};
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// Options of `caudal modulate`.
@@ -235,18 +235,8 @@ fn print_table(study: &LoadedModulation, res: &ModulationResults, wall: f64) {
     }
 }
 
-/// A CSV field: quoted (RFC 4180) when it holds a comma, quote or line break.
-fn field(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
-}
-
-fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
-    caudal_io::write_bytes_atomic(path, bytes)
-        .map_err(|e| UserError(format!("--out: cannot write {}: {e}", path.display())).into())
+fn io_err(e: caudal_io::IoError) -> anyhow::Error {
+    UserError(format!("--out: {e}")).into()
 }
 
 fn write_outputs(dir: &Path, study: &LoadedModulation, res: &ModulationResults) -> Result<()> {
@@ -258,255 +248,94 @@ fn write_outputs(dir: &Path, study: &LoadedModulation, res: &ModulationResults) 
     })?;
     let np = study.spec.phase.len();
     // One row per case.
-    let mut csv = String::from("case,rule,time_s,energy_j,electrical_energy_j");
+    let mut header: Vec<String> = ["case", "rule", "time_s", "energy_j", "electrical_energy_j"]
+        .map(String::from)
+        .to_vec();
     for k in 1..=np {
-        let _ = write!(
-            csv,
-            ",phase{k}_frequency_hz,phase{k}_free_length_mm,phase{k}_time_s,phase{k}_distance_m,phase{k}_energy_j"
-        );
-    }
-    csv.push('\n');
-    for c in &res.cases {
-        let r = &c.result;
-        let _ = write!(
-            csv,
-            "{},{},{},{},{}",
-            field(&c.name),
-            u8::from(c.rule),
-            r.total_time_s,
-            r.energy_j,
-            r.electrical_energy_j
-        );
-        for p in &r.phases {
-            let _ = write!(
-                csv,
-                ",{},{},{},{},{}",
-                p.frequency_hz,
-                mm(p.free_length_m),
-                p.end_time_s - p.start_time_s,
-                p.distance_m,
-                p.energy_j
-            );
+        for q in [
+            "frequency_hz",
+            "free_length_mm",
+            "time_s",
+            "distance_m",
+            "energy_j",
+        ] {
+            header.push(format!("phase{k}_{q}"));
         }
-        csv.push('\n');
     }
-    write_file(&dir.join("modulation.csv"), csv.as_bytes())?;
+    caudal_io::write_csv_with(&dir.join("modulation.csv"), |w| {
+        w.write_texts(header.iter().map(String::as_str))?;
+        for c in &res.cases {
+            let r = &c.result;
+            let mut row = vec![
+                Cell::Text(&c.name),
+                Cell::Int(i64::from(u8::from(c.rule))),
+                Cell::Num(r.total_time_s),
+                Cell::Num(r.energy_j),
+                Cell::Num(r.electrical_energy_j),
+            ];
+            for p in &r.phases {
+                row.extend([
+                    Cell::Num(p.frequency_hz),
+                    Cell::Num(mm(p.free_length_m)),
+                    Cell::Num(p.end_time_s - p.start_time_s),
+                    Cell::Num(p.distance_m),
+                    Cell::Num(p.energy_j),
+                ]);
+            }
+            w.write_row(row)?;
+        }
+        Ok(())
+    })
+    .map_err(io_err)?;
     // The time series of every case.
-    let mut ts = String::from("case,t_s,x_m,speed_m_s,free_length_mm\n");
-    for c in &res.cases {
-        let name = field(&c.name);
-        let s = &c.result.series;
-        for i in 0..s.t_s.len() {
-            let _ = writeln!(
-                ts,
-                "{name},{},{},{},{}",
-                s.t_s[i],
-                s.x_m[i],
-                s.speed_m_s[i],
-                mm(s.free_length_m[i])
-            );
+    caudal_io::write_csv_with(&dir.join("timeseries.csv"), |w| {
+        w.write_texts(["case", "t_s", "x_m", "speed_m_s", "free_length_mm"])?;
+        for c in &res.cases {
+            let s = &c.result.series;
+            for i in 0..s.t_s.len() {
+                w.write_row([
+                    Cell::Text(&c.name),
+                    Cell::Num(s.t_s[i]),
+                    Cell::Num(s.x_m[i]),
+                    Cell::Num(s.speed_m_s[i]),
+                    Cell::Num(mm(s.free_length_m[i])),
+                ])?;
+            }
         }
+        Ok(())
+    })
+    .map_err(io_err)?;
+    let (title, categories, panels) = bar_chart(study, res);
+    let note = "bars: cases; grey: L_s per phase (mm)";
+    for name in ["modulation.svg", "modulation.png"] {
+        caudal_io::plot_bars(&dir.join(name), &title, &categories, &panels, note)
+            .map_err(io_err)?;
     }
-    write_file(&dir.join("timeseries.csv"), ts.as_bytes())?;
-    let svg = bar_chart(study, res);
-    write_file(&dir.join("modulation.svg"), svg.as_bytes())?;
-    let png = caudal_io::svg_to_png(&svg, 2.0)
-        .map_err(|e| anyhow::anyhow!("rasterising the bar chart: {e}"))?;
-    write_file(&dir.join("modulation.png"), &png)?;
     Ok(())
 }
 
-// ---------------------------------------------------------------------------------------------
-// The bar chart of Fig. 4.21 (caudal-io draws lines and heat maps, not bars).
-
-const PALETTE: [&str; 10] = [
-    "#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
-    "#bcbd22", "#17becf",
-];
-
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
-
-/// A "nice" tick step (1, 2 or 5 × 10ⁿ) giving about `target` ticks over `span`.
-fn nice_step(span: f64, target: f64) -> f64 {
-    let raw = (span / target).max(1e-12);
-    let mag = 10f64.powf(raw.log10().floor());
-    let r = raw / mag;
-    mag * if r <= 1.0 {
-        1.0
-    } else if r <= 2.0 {
-        2.0
-    } else if r <= 5.0 {
-        5.0
-    } else {
-        10.0
-    }
-}
-
-fn tick_text(v: f64, step: f64) -> String {
-    let dec = (-step.log10().floor()).max(0.0) as usize;
-    format!("{v:.dec$}")
-}
-
-fn text(out: &mut String, x: f64, y: f64, anchor: &str, size: f64, s: &str, extra: &str) {
-    let _ = writeln!(
-        out,
-        "<text x=\"{x:.2}\" y=\"{y:.2}\" text-anchor=\"{anchor}\" font-size=\"{size:.1}\"{}{extra}>{}</text>",
-        if extra.is_empty() { "" } else { " " },
-        esc(s)
-    );
-}
-
-/// Three panels (time, mechanical energy, electrical energy), one bar per case.
-fn bar_chart(study: &LoadedModulation, res: &ModulationResults) -> String {
-    let (pw, ph) = (380.0, 420.0);
-    let (left, right, top, bottom) = (70.0, 20.0, 70.0, 60.0);
-    let panels: [(&str, Vec<f64>); 3] = [
-        (
-            "total time (s)",
-            res.cases.iter().map(|c| c.result.total_time_s).collect(),
-        ),
-        (
-            "mechanical energy (J), eq. 4.46",
-            res.cases.iter().map(|c| c.result.energy_j).collect(),
-        ),
-        (
-            "electrical energy (J)",
-            res.cases
-                .iter()
-                .map(|c| c.result.electrical_energy_j)
-                .collect(),
-        ),
-    ];
-    let width = panels.len() as f64 * pw;
-    let height = ph;
+/// The bar chart of Fig. 4.21: three panels (time, mechanical energy, electrical energy), one
+/// bar per case, labelled with the case's free lengths per phase.
+fn bar_chart(
+    study: &LoadedModulation,
+    res: &ModulationResults,
+) -> (String, Vec<BarCategory>, Vec<BarPanel>) {
     let title = format!(
         "{}: time and energy of each case (Fig. 4.21), A = {}°",
         study.spec.name, study.spec.amplitude_deg
     );
-    let mut out = String::with_capacity(16 * 1024);
-    let _ = writeln!(
-        out,
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" version=\"1.1\" width=\"{width:.0}\" height=\"{height:.0}\" viewBox=\"0 0 {width:.0} {height:.0}\" font-family=\"Helvetica, Arial, sans-serif\">"
-    );
-    let _ = writeln!(out, "<title>{}</title>", esc(&title));
-    let _ = writeln!(
-        out,
-        "<rect x=\"0\" y=\"0\" width=\"{width:.0}\" height=\"{height:.0}\" fill=\"white\"/>"
-    );
-    text(
-        &mut out,
-        width / 2.0,
-        26.0,
-        "middle",
-        16.0,
-        &title,
-        "font-weight=\"bold\"",
-    );
-    let n = res.cases.len().max(1);
-    for (pi, (label, values)) in panels.iter().enumerate() {
-        let x0 = pi as f64 * pw + left;
-        let x1 = (pi + 1) as f64 * pw - right;
-        let (y0, y1) = (ph - bottom, top);
-        let vmax = values
-            .iter()
-            .copied()
-            .filter(|v| v.is_finite())
-            .fold(0.0, f64::max);
-        let step = nice_step(if vmax > 0.0 { vmax } else { 1.0 }, 5.0);
-        // Room above the tallest bar for its label.
-        let mut top_v = (vmax / step).ceil().max(1.0) * step;
-        if vmax >= 0.95 * top_v {
-            top_v += step;
-        }
-        let ymap = |v: f64| y0 - v / top_v * (y0 - y1);
-        text(
-            &mut out,
-            (x0 + x1) / 2.0,
-            top - 14.0,
-            "middle",
-            13.0,
-            label,
-            "",
-        );
-        let mut k = 0.0;
-        while k <= top_v + 1e-9 * step {
-            let y = ymap(k);
-            let _ = writeln!(
-                out,
-                "<line x1=\"{x0:.2}\" y1=\"{y:.2}\" x2=\"{x1:.2}\" y2=\"{y:.2}\" stroke=\"#e5e5e5\" stroke-width=\"1\"/>"
-            );
-            text(
-                &mut out,
-                x0 - 6.0,
-                y + 4.0,
-                "end",
-                11.0,
-                &tick_text(k, step),
-                "",
-            );
-            k += step;
-        }
-        let slot = (x1 - x0) / n as f64;
-        for (i, (c, v)) in res.cases.iter().zip(values).enumerate() {
-            let bx = x0 + slot * (i as f64 + 0.15);
-            let bw = slot * 0.7;
-            let cx = bx + bw / 2.0;
-            if v.is_finite() {
-                let yt = ymap(*v);
-                let _ = writeln!(
-                    out,
-                    "<rect x=\"{bx:.2}\" y=\"{yt:.2}\" width=\"{bw:.2}\" height=\"{:.2}\" fill=\"{}\"/>",
-                    (y0 - yt).max(0.0),
-                    PALETTE[i % PALETTE.len()]
-                );
-                text(
-                    &mut out,
-                    cx,
-                    yt - 5.0,
-                    "middle",
-                    11.0,
-                    &format!("{v:.1}"),
-                    "",
-                );
-            }
-            let len = c.name.chars().count().max(1) as f64;
-            let size = (slot * 0.85 / (0.6 * len)).clamp(6.0, 11.0);
-            text(&mut out, cx, y0 + 16.0, "middle", size, &c.name, "");
-            let ls = ls_list(c).replace(" / ", "/");
-            let size = (slot * 0.85 / (0.6 * ls.len().max(1) as f64)).clamp(5.0, 9.0);
-            text(
-                &mut out,
-                cx,
-                y0 + 30.0,
-                "middle",
-                size,
-                &ls,
-                "fill=\"#555555\"",
-            );
-        }
-        let _ = writeln!(
-            out,
-            "<line x1=\"{x0:.2}\" y1=\"{y0:.2}\" x2=\"{x1:.2}\" y2=\"{y0:.2}\" stroke=\"black\" stroke-width=\"1\"/>"
-        );
-        let _ = writeln!(
-            out,
-            "<line x1=\"{x0:.2}\" y1=\"{y0:.2}\" x2=\"{x0:.2}\" y2=\"{y1:.2}\" stroke=\"black\" stroke-width=\"1\"/>"
-        );
-    }
-    text(
-        &mut out,
-        width / 2.0,
-        height - 8.0,
-        "middle",
-        11.0,
-        "bars: cases; grey: L_s per phase (mm)",
-        "fill=\"#555555\"",
-    );
-    out.push_str("</svg>\n");
-    out
+    let categories = res
+        .cases
+        .iter()
+        .map(|c| BarCategory::new(c.name.clone(), ls_list(c).replace(" / ", "/")))
+        .collect();
+    let panel = |label: &str, f: fn(&CaseRun) -> f64| {
+        BarPanel::new(label, res.cases.iter().map(f).collect())
+    };
+    let panels = vec![
+        panel("total time (s)", |c| c.result.total_time_s),
+        panel("mechanical energy (J), eq. 4.46", |c| c.result.energy_j),
+        panel("electrical energy (J)", |c| c.result.electrical_energy_j),
+    ];
+    (title, categories, panels)
 }

@@ -1,26 +1,20 @@
-//! Atomic file writes: write `<path>.tmp`, flush it to disk, then rename it over `<path>`.
+//! Atomic file writes on `tempfile`: the content goes to a temporary file with a unique name in
+//! the same folder, which is flushed and synced to disk, renamed over the target
+//! (`persist`), and the folder is synced so that the rename itself survives a crash.
 //!
 //! A reader therefore sees either the old file or the complete new one, never a half-written
-//! file. Two processes writing the same path at once share the temporary name, so do not do that.
+//! file, and two processes writing the same path at once do not share a temporary file (the
+//! last rename wins). On any error the temporary file is removed and the target is untouched.
 
-use std::ffi::OsString;
 use std::fs::File;
 use std::io::{BufWriter, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use crate::IoError;
 
-/// The temporary sibling of `path`: the same name with `.tmp` appended (`a/b.csv` → `a/b.csv.tmp`).
-#[must_use]
-pub fn tmp_path(path: &Path) -> PathBuf {
-    let mut name: OsString = path.as_os_str().to_owned();
-    name.push(".tmp");
-    PathBuf::from(name)
-}
-
-/// Writes `path` atomically: `fill` writes the content into a buffered writer on `<path>.tmp`,
-/// which is then flushed, synced and renamed to `path`. On any error the temporary file is
-/// removed and `path` is left untouched.
+/// Writes `path` atomically: `fill` writes the content into a buffered writer on a temporary
+/// file beside `path`, which is then flushed, synced and renamed to `path`; then the folder
+/// is synced. On any error the temporary file is removed and `path` is left untouched.
 ///
 /// `fill` reports its own errors as [`IoError`]; an [`std::io::Error`] it gets from the writer
 /// can be wrapped with [`write_err`].
@@ -28,19 +22,41 @@ pub(crate) fn write_atomic<F>(path: &Path, fill: F) -> Result<(), IoError>
 where
     F: FnOnce(&mut BufWriter<File>) -> Result<(), IoError>,
 {
-    let tmp = tmp_path(path);
-    let result = (|| {
-        let file = File::create(&tmp).map_err(write_err(path))?;
-        let mut w = BufWriter::new(file);
-        fill(&mut w)?;
-        finish(path, w)?;
-        std::fs::rename(&tmp, path).map_err(write_err(path))
-    })();
-    if result.is_err() {
-        // Best effort: the original error is the one worth reporting.
-        let _ = std::fs::remove_file(&tmp);
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let name = path
+        .file_name()
+        .map_or_else(|| "out".into(), |n| n.to_string_lossy());
+    let tmp = tempfile::Builder::new()
+        .prefix(&format!(".{name}."))
+        .suffix(".tmp")
+        .tempfile_in(dir)
+        .map_err(write_err(path))?;
+    // The temporary path removes its file when dropped, i.e. on every error below.
+    let (file, tmp_path) = tmp.into_parts();
+    let mut w = BufWriter::new(file);
+    fill(&mut w)?;
+    finish(path, w)?;
+    tmp_path
+        .persist(path)
+        .map_err(|e| write_err(path)(e.error))?;
+    sync_dir(dir).map_err(write_err(path))
+}
+
+/// Syncs a folder, so that a rename into it is on disk (a no-op where folders cannot be opened
+/// as files).
+fn sync_dir(dir: &Path) -> std::io::Result<()> {
+    #[cfg(unix)]
+    {
+        File::open(dir)?.sync_all()
     }
-    result
+    #[cfg(not(unix))]
+    {
+        let _ = dir;
+        Ok(())
+    }
 }
 
 /// Flushes a buffered writer and syncs its file to disk.
@@ -67,13 +83,24 @@ pub(crate) fn read_err(path: &Path) -> impl Fn(std::io::Error) -> IoError + '_ {
     }
 }
 
-/// Writes `bytes` to `path` atomically (via `<path>.tmp` and a rename).
+/// Writes `bytes` to `path` atomically (through a synced temporary file and a rename).
+///
+/// # Errors
+/// [`IoError::Write`] if the file cannot be written.
 pub fn write_bytes_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
     write_atomic(path, |w| w.write_all(bytes).map_err(write_err(path)))
 }
 
-/// Writes `value` to `path` as pretty-printed JSON with a final newline, atomically.
-pub fn write_json_atomic(path: &Path, value: &serde_json::Value) -> Result<(), IoError> {
+/// Writes `value` (anything serde serialises: a `serde_json::Value`, a struct deriving
+/// `Serialize`) to `path` as pretty-printed JSON with a final newline, atomically.
+///
+/// # Errors
+/// [`IoError::Json`] if the value cannot be serialised (a map with non-string keys, ...),
+/// [`IoError::Write`] if the file cannot be written.
+pub fn write_json_atomic<T: serde::Serialize + ?Sized>(
+    path: &Path,
+    value: &T,
+) -> Result<(), IoError> {
     let mut text = serde_json::to_string_pretty(value).map_err(|source| IoError::Json {
         path: path.to_path_buf(),
         source,

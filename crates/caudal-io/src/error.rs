@@ -18,7 +18,8 @@ pub enum IoError {
         source: std::io::Error,
     },
 
-    /// The file (or its temporary sibling `<path>.tmp`) could not be written or renamed.
+    /// The file (or the temporary file beside it that becomes it) could not be written, synced
+    /// or renamed.
     #[error("cannot write {}: {source}", path.display())]
     Write {
         /// The file that could not be written.

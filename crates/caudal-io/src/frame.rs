@@ -11,7 +11,6 @@
 //! numeric columns first, then the text columns.
 
 use std::fs::File;
-use std::io::Write as _;
 use std::path::Path;
 use std::sync::Arc;
 
@@ -26,7 +25,7 @@ use parquet::file::writer::SerializedFileWriter;
 use parquet::schema::types::Type;
 
 use crate::atomic::{read_err, write_atomic, write_err};
-use crate::csv::push_f64;
+use crate::csv::{check_names, read_text, syntax_err, Cell, CsvReader, CsvWriter};
 use crate::{IoError, Table};
 
 /// One named column of text of a [`Frame`].
@@ -108,137 +107,53 @@ fn format_err(path: &Path, reason: String) -> IoError {
     }
 }
 
-/// Splits CSV text into records of fields (RFC 4180), with the line number each record starts
-/// on. Blank lines are skipped.
-fn csv_records(path: &Path, text: &str) -> Result<Vec<(usize, Vec<String>)>, IoError> {
-    let mut records = Vec::new();
-    let mut fields: Vec<String> = Vec::new();
-    let mut field = String::new();
-    let mut quoted = false; // inside a quoted field
-    let mut was_quoted = false; // the current field was quoted (do not trim it)
-    let mut line = 1;
-    let mut start_line = 1;
-    let mut chars = text.chars().peekable();
-    let end_field = |field: &mut String, was_quoted: &mut bool, fields: &mut Vec<String>| {
-        let f = std::mem::take(field);
-        fields.push(if *was_quoted { f } else { f.trim().to_string() });
-        *was_quoted = false;
-    };
-    while let Some(c) = chars.next() {
-        if quoted {
-            match c {
-                '"' if chars.peek() == Some(&'"') => {
-                    chars.next();
-                    field.push('"');
-                }
-                '"' => quoted = false,
-                c => {
-                    if c == '\n' {
-                        line += 1;
-                    }
-                    field.push(c);
-                }
-            }
-            continue;
-        }
-        match c {
-            '"' if field.trim().is_empty() && !was_quoted => {
-                field.clear();
-                quoted = true;
-                was_quoted = true;
-            }
-            ',' => end_field(&mut field, &mut was_quoted, &mut fields),
-            '\r' if chars.peek() == Some(&'\n') => {}
-            '\n' => {
-                end_field(&mut field, &mut was_quoted, &mut fields);
-                let blank = fields.len() == 1 && fields[0].is_empty();
-                let rec = std::mem::take(&mut fields);
-                if !blank {
-                    records.push((start_line, rec));
-                }
-                line += 1;
-                start_line = line;
-            }
-            c => {
-                if was_quoted {
-                    if c.is_whitespace() {
-                        continue;
-                    }
-                    return Err(format_err(
-                        path,
-                        format!("line {line}: text after the closing quote of a field"),
-                    ));
-                }
-                field.push(c);
-            }
-        }
-    }
-    if quoted {
-        return Err(format_err(
-            path,
-            format!("line {start_line}: a quoted field is not closed"),
-        ));
-    }
-    if !field.is_empty() || !fields.is_empty() || was_quoted {
-        end_field(&mut field, &mut was_quoted, &mut fields);
-        let blank = fields.len() == 1 && fields[0].is_empty();
-        if !blank {
-            records.push((start_line, fields));
-        }
-    }
-    Ok(records)
-}
-
 /// Reads a CSV file with a header row into a [`Frame`]: numeric columns into its table, the
 /// others as text.
 ///
 /// A column is numeric when each of its non-empty fields parses as an `f64` (`1`, `-2.5e-3`,
-/// `NaN`, `inf`, ...) and at least one is non-empty; empty fields then read as NaN. Fields may
-/// be quoted as in RFC 4180; unquoted fields are trimmed. Accepted: `\n` or `\r\n` line ends, a
-/// UTF-8 byte-order mark, blank lines (skipped). An empty file gives an empty frame.
+/// `NaN`, `inf`, ...; spaces around it allowed) and at least one is non-empty; empty fields then
+/// read as NaN. Text fields are kept as written (not trimmed). The layout accepted is
+/// [`crate::CsvReader`]'s: RFC 4180 quoting, `\n` or `\r\n` line ends, a UTF-8 byte-order
+/// mark, blank lines (skipped). An empty file gives an empty frame.
 ///
 /// # Errors
 /// [`IoError::Read`] if the file cannot be read, [`IoError::Format`] if it is not UTF-8, a
-/// quote is not closed, or a line has a different number of fields from the header.
+/// quote is broken (not closed, or text after it), or a line has a different number of fields from the header.
 pub fn read_csv_frame(path: &Path) -> Result<Frame, IoError> {
-    let bytes = std::fs::read(path).map_err(read_err(path))?;
-    let text = String::from_utf8(bytes).map_err(|e| {
-        format_err(
-            path,
-            format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
-        )
-    })?;
-    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
-    let mut records = csv_records(path, text)?.into_iter();
-    let Some((_, header)) = records.next() else {
+    let text = read_text(path)?;
+    let mut records = CsvReader::new(&text).records();
+    let Some(header) = records.next().transpose().map_err(syntax_err(path))? else {
         return Ok(Frame::default());
     };
     let width = header.len();
     let mut cols: Vec<Vec<String>> = vec![Vec::new(); width];
-    for (line_no, rec) in records {
+    for rec in records {
+        let rec = rec.map_err(syntax_err(path))?;
         if rec.len() != width {
             return Err(format_err(
                 path,
                 format!(
-                    "line {line_no} has {} fields but the header has {width}",
+                    "line {} has {} fields but the header has {width}",
+                    rec.line(),
                     rec.len()
                 ),
             ));
         }
-        for (col, f) in cols.iter_mut().zip(rec) {
-            col.push(f);
+        for (col, f) in cols.iter_mut().zip(rec.iter()) {
+            col.push(f.to_string());
         }
     }
     let mut frame = Frame::default();
-    for (name, values) in header.into_iter().zip(cols) {
-        let numeric = values.iter().any(|f| !f.is_empty())
+    for (name, values) in header.iter().zip(cols) {
+        let name = name.trim().to_string();
+        let numeric = values.iter().any(|f| !f.trim().is_empty())
             && values
                 .iter()
-                .all(|f| f.is_empty() || f.parse::<f64>().is_ok());
+                .all(|f| f.trim().is_empty() || f.trim().parse::<f64>().is_ok());
         if numeric {
             let v = values
                 .iter()
-                .map(|f| f.parse::<f64>().unwrap_or(f64::NAN))
+                .map(|f| f.trim().parse::<f64>().unwrap_or(f64::NAN))
                 .collect();
             frame.table.push(name, v);
         } else {
@@ -248,25 +163,13 @@ pub fn read_csv_frame(path: &Path) -> Result<Frame, IoError> {
     Ok(frame)
 }
 
-/// Appends `s` as a CSV field, quoted when it holds a comma, a quote, a line break or
-/// surrounding spaces.
-fn push_text_field(out: &mut String, s: &str) {
-    if s.contains([',', '"', '\n', '\r']) || s.trim() != s {
-        out.push('"');
-        out.push_str(&s.replace('"', "\"\""));
-        out.push('"');
-    } else {
-        out.push_str(s);
-    }
-}
-
 /// Writes `frame` to `path` as CSV: the numeric columns (as [`crate::write_csv`] writes them),
 /// then the text columns, quoted where needed (RFC 4180).
 ///
 /// # Errors
 /// [`IoError::ColumnLength`] if the columns differ in length, [`IoError::InvalidTable`] if a
-/// name is empty, repeated or contains `,`, `"` or a line break, [`IoError::Write`] if the file
-/// cannot be written.
+/// name is empty, repeated or contains `,`, `"`, a line break or surrounding spaces,
+/// [`IoError::Write`] if the file cannot be written.
 pub fn write_csv_frame(path: &Path, frame: &Frame) -> Result<(), IoError> {
     let rows = frame.validate(path)?;
     let names: Vec<&str> = frame
@@ -274,40 +177,20 @@ pub fn write_csv_frame(path: &Path, frame: &Frame) -> Result<(), IoError> {
         .names()
         .chain(frame.text.iter().map(|c| c.name.as_str()))
         .collect();
-    if let Some(n) = names.iter().find(|n| n.contains([',', '"', '\n', '\r'])) {
-        return Err(IoError::InvalidTable {
-            path: path.to_path_buf(),
-            reason: format!("column name {n:?} contains a comma, quote or line break"),
-        });
-    }
+    check_names(path, names.iter().copied())?;
     write_atomic(path, |w| {
         if names.is_empty() {
             return Ok(());
         }
-        let mut line = names.join(",");
-        line.push('\n');
-        w.write_all(line.as_bytes()).map_err(write_err(path))?;
+        let mut csv = CsvWriter::new(w);
+        csv.write_texts(names.iter().copied())
+            .map_err(write_err(path))?;
         for i in 0..rows {
-            line.clear();
-            let mut first = true;
-            for c in &frame.table.columns {
-                if !first {
-                    line.push(',');
-                }
-                first = false;
-                push_f64(&mut line, c.values[i]);
-            }
-            for c in &frame.text {
-                if !first {
-                    line.push(',');
-                }
-                first = false;
-                push_text_field(&mut line, &c.values[i]);
-            }
-            line.push('\n');
-            w.write_all(line.as_bytes()).map_err(write_err(path))?;
+            let nums = frame.table.columns.iter().map(|c| Cell::Num(c.values[i]));
+            let texts = frame.text.iter().map(|c| Cell::Text(&c.values[i]));
+            csv.write_row(nums.chain(texts)).map_err(write_err(path))?;
         }
-        Ok(())
+        csv.flush().map_err(write_err(path))
     })
 }
 
@@ -551,19 +434,4 @@ pub fn read_parquet_frame(path: &Path) -> Result<Frame, IoError> {
         }
     }
     Ok(frame)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn records_follow_rfc4180() {
-        let p = Path::new("x.csv");
-        let r = csv_records(p, "a,b\n1,\"x, \"\"y\"\"\nz\"\n\n 2 , w\r\n").expect("parse");
-        assert_eq!(r.len(), 3);
-        assert_eq!(r[1], (2, vec!["1".to_string(), "x, \"y\"\nz".to_string()]));
-        assert_eq!(r[2], (5, vec!["2".to_string(), "w".to_string()]));
-        assert!(csv_records(p, "a\n\"open").is_err());
-    }
 }

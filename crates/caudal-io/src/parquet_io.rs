@@ -63,7 +63,7 @@ fn schema(path: &Path, table: &Table) -> Result<Type, IoError> {
 /// Writes `table` to `path` as Parquet: one `REQUIRED DOUBLE` column per column, named as in
 /// the table, uncompressed.
 ///
-/// The file is written atomically (to `<path>.tmp`, then renamed). A table with no rows still
+/// The file is written atomically (a temporary file, then renamed). A table with no rows still
 /// records its column names (the file has the schema and no row groups).
 ///
 /// # Errors

@@ -2,8 +2,7 @@
 //! markers, body-shape filmstrips and heat maps.
 //!
 //! The output is plain SVG 1.1 text starting with `<svg`, viewable in any browser. Every
-//! function checks its input, renders to a string and writes the file atomically
-//! (`<path>.tmp`, then rename). A path ending in `.png` gets the same figure as a PNG image
+//! function checks its input, renders to a string and writes the file atomically. A path ending in `.png` gets the same figure as a PNG image
 //! instead, rasterised at twice the SVG's size by [`crate::svg_to_png`] (cargo feature `png`,
 //! on by default; without it such a path is an [`IoError::InvalidPlot`]).
 //!
@@ -83,7 +82,7 @@ impl Snapshot {
 }
 
 /// Line colours (the Tableau 10 palette), used in order and then repeated.
-const PALETTE: [&str; 10] = [
+pub(crate) const PALETTE: [&str; 10] = [
     "#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
     "#bcbd22", "#17becf",
 ];
@@ -170,7 +169,7 @@ fn widen(range: Option<(f64, f64)>) -> (f64, f64) {
 }
 
 /// A "nice" step (1, 2 or 5 times a power of ten) giving about `target` intervals over `span`.
-fn nice_step(span: f64, target: f64) -> f64 {
+pub(crate) fn nice_step(span: f64, target: f64) -> f64 {
     let raw = span / target.max(1.0);
     if !(raw.is_finite() && raw > 0.0) {
         return 1.0;
@@ -223,7 +222,7 @@ fn nice_bounds(lo: f64, hi: f64, target: f64) -> (f64, f64) {
 }
 
 /// A tick label for `v` on an axis whose ticks are `step` apart.
-fn tick_label(v: f64, step: f64) -> String {
+pub(crate) fn tick_label(v: f64, step: f64) -> String {
     if v == 0.0 {
         return "0".to_string();
     }
@@ -277,12 +276,12 @@ impl Scale {
 }
 
 /// An SVG document under construction.
-struct Svg {
+pub(crate) struct Svg {
     out: String,
 }
 
 impl Svg {
-    fn new(width: f64, height: f64, title: &str) -> Self {
+    pub(crate) fn new(width: f64, height: f64, title: &str) -> Self {
         let mut out = String::with_capacity(16 * 1024);
         let _ = writeln!(
             out,
@@ -306,7 +305,15 @@ impl Svg {
     }
 
     /// Text at (x, y); `anchor` is `start`, `middle` or `end`; `extra` adds attributes.
-    fn text(&mut self, x: f64, y: f64, anchor: &str, size: f64, content: &str, extra: &str) {
+    pub(crate) fn text(
+        &mut self,
+        x: f64,
+        y: f64,
+        anchor: &str,
+        size: f64,
+        content: &str,
+        extra: &str,
+    ) {
         let _ = writeln!(
             self.out,
             "<text x=\"{}\" y=\"{}\" text-anchor=\"{anchor}\" font-size=\"{}\"{}{extra}>{}</text>",
@@ -324,7 +331,7 @@ impl Svg {
         self.text(x, y, "middle", size, content, &extra);
     }
 
-    fn line(&mut self, x1: f64, y1: f64, x2: f64, y2: f64, style: &str) {
+    pub(crate) fn line(&mut self, x1: f64, y1: f64, x2: f64, y2: f64, style: &str) {
         let _ = writeln!(
             self.out,
             "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" {style}/>",
@@ -335,7 +342,7 @@ impl Svg {
         );
     }
 
-    fn rect(&mut self, x: f64, y: f64, w: f64, h: f64, style: &str) {
+    pub(crate) fn rect(&mut self, x: f64, y: f64, w: f64, h: f64, style: &str) {
         let _ = writeln!(
             self.out,
             "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" {style}/>",
@@ -399,13 +406,13 @@ impl Svg {
         flush(&mut run, self);
     }
 
-    fn finish(mut self) -> String {
+    pub(crate) fn finish(mut self) -> String {
         self.out.push_str("</svg>\n");
         self.out
     }
 }
 
-fn plot_err(path: &Path, reason: String) -> IoError {
+pub(crate) fn plot_err(path: &Path, reason: String) -> IoError {
     IoError::InvalidPlot {
         path: path.to_path_buf(),
         reason,
@@ -1325,14 +1332,14 @@ fn render_xy(title: &str, x_label: &str, y_label: &str, series: &[XySeries]) -> 
 }
 
 /// Writes a rendered plot: PNG when `path` ends in `.png` (any case), SVG otherwise.
-fn write_plot(path: &Path, svg: &str) -> Result<(), IoError> {
+pub(crate) fn write_plot(path: &Path, svg: &str) -> Result<(), IoError> {
     let png = path
         .extension()
         .and_then(|e| e.to_str())
         .is_some_and(|e| e.eq_ignore_ascii_case("png"));
     if png {
         let bytes =
-            crate::raster::svg_to_png(svg, PNG_SCALE).map_err(|reason| plot_err(path, reason))?;
+            crate::raster::svg_to_png(svg, PNG_SCALE).map_err(|e| plot_err(path, e.to_string()))?;
         write_bytes_atomic(path, &bytes)
     } else {
         write_bytes_atomic(path, svg.as_bytes())

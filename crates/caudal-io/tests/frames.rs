@@ -179,7 +179,16 @@ mod png {
         let z = vec![vec![1.0, 2.0], vec![3.0, f64::NAN]];
         plot_heatmap(&h, "z", "x", &[0.0, 1.0], "y", &[0.0, 1.0], &z, "z (W)").expect("heat");
         assert_eq!(png_size(&std::fs::read(&h).expect("read")), (1800, 1140));
-        assert!(!caudal_io::tmp_path(&h).exists());
+        let mut left: Vec<String> = std::fs::read_dir(&d)
+            .expect("list")
+            .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+            .collect();
+        left.sort();
+        assert_eq!(
+            left,
+            ["heat.png", "panels.PNG"],
+            "temporary file left behind"
+        );
     }
 }
 

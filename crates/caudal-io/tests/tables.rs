@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use caudal_io::{
-    read_csv, read_parquet, tmp_path, write_csv, write_json_atomic, write_parquet, IoError, Table,
+    read_csv, read_parquet, write_csv, write_json_atomic, write_parquet, IoError, Table,
 };
 
 /// A fresh, empty directory for one test.
@@ -12,6 +12,16 @@ fn dir(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).expect("create test dir");
     d
+}
+
+/// The names of the files in `dir`, sorted: what a writer left there (no temporary files).
+fn files_in(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .expect("list dir")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
 }
 
 /// Awkward values: signed zeros, subnormals, extremes, non-finite, values with long digits.
@@ -110,7 +120,7 @@ fn csv_round_trip_is_bit_identical() {
     let path = d.join("run.csv");
     let table = sample_table();
     write_csv(&path, &table).expect("write csv");
-    assert!(!tmp_path(&path).exists(), "temporary file left behind");
+    assert_eq!(files_in(&d), ["run.csv"], "temporary file left behind");
     let text = std::fs::read_to_string(&path).expect("read text");
     assert!(text.starts_with("t_s,edge_1,random_1,head_x_m\n"), "{text}");
     assert!(text.contains("NaN") && text.contains("-inf"));
@@ -170,7 +180,7 @@ fn parquet_round_trip_is_bit_identical() {
     let path = d.join("run.parquet");
     let table = sample_table();
     write_parquet(&path, &table).expect("write parquet");
-    assert!(!tmp_path(&path).exists(), "temporary file left behind");
+    assert_eq!(files_in(&d), ["run.parquet"], "temporary file left behind");
     let bytes = std::fs::read(&path).expect("bytes");
     assert_eq!(&bytes[..4], b"PAR1");
     assert_eq!(&bytes[bytes.len() - 4..], b"PAR1");
@@ -221,7 +231,7 @@ fn json_is_written_atomically() {
     assert!(text.ends_with("}\n"));
     let back: serde_json::Value = serde_json::from_str(&text).expect("parse");
     assert_eq!(back, v);
-    assert!(!tmp_path(&path).exists());
+    assert_eq!(files_in(&d), ["summary.json"], "temporary file left behind");
 }
 
 // ----------------------------------------------------------------------------------------------
@@ -276,10 +286,7 @@ fn mismatched_column_lengths_are_rejected() {
             "{msg}"
         );
         assert!(msg.contains(&path.display().to_string()), "{msg}");
-        assert!(
-            !path.exists() && !tmp_path(path).exists(),
-            "nothing written"
-        );
+        assert!(!path.exists() && files_in(&d).is_empty(), "nothing written");
     }
 }
 
@@ -356,4 +363,31 @@ fn writing_into_a_missing_directory_names_the_path() {
     let err = write_csv(&path, &Table::new().with("a", vec![1.0])).expect_err("no dir");
     assert!(matches!(err, IoError::Write { .. }), "{err:?}");
     assert!(err.to_string().contains("exist.csv"), "{err}");
+}
+
+/// Regression: the temporary file of an atomic write was `<path>.tmp`, shared by two writers of
+/// the same path, so one could rename the other's half-written file into place. Each writer
+/// now has a temporary file of its own: concurrent writes all succeed, the file ends up as one
+/// of them whole, and no temporary file is left.
+#[test]
+fn concurrent_atomic_writes_do_not_share_a_temporary_file() {
+    let d = dir("concurrent");
+    let path = d.join("same.csv");
+    let rows = 20_000;
+    std::thread::scope(|s| {
+        for k in 0..4 {
+            let path = &path;
+            s.spawn(move || {
+                let t = Table::new().with("k", vec![f64::from(k); rows]);
+                for _ in 0..3 {
+                    write_csv(path, &t).expect("write");
+                }
+            });
+        }
+    });
+    let back = read_csv(&path).expect("read");
+    let v = back.column("k").expect("k");
+    assert_eq!(v.len(), rows);
+    assert!(v.iter().all(|x| *x == v[0]), "rows of two writers mixed");
+    assert_eq!(files_in(&d), ["same.csv"], "temporary file left behind");
 }

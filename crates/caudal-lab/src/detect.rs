@@ -76,8 +76,7 @@ impl std::fmt::Display for Format {
 
 /// The format of `text`, judged from its first lines; `None` if it is none caudal reads.
 pub fn sniff(text: &str) -> Option<Format> {
-    let mut lines = csv::lines(text).filter(|l| !l.text.trim().is_empty());
-    let first = lines.next()?;
+    let first = csv::lines(text).find(|l| !l.text.trim().is_empty())?;
     // Textual test, so that a Motive export with a broken quote later in line 1 is still
     // recognised (and then refused with the line and column at fault).
     let head = first.text.split(',').next().unwrap_or("").trim();
@@ -88,11 +87,8 @@ pub fn sniff(text: &str) -> Option<Format> {
         return Some(Format::Motive);
     }
     // Plain CSV formats: the first line that is not a comment is the header.
-    let header = std::iter::once(first)
-        .chain(lines)
-        .find(|l| !csv::is_comment(l.text))?;
-    let names: Vec<String> = csv::split(header.text, header.no)
-        .ok()?
+    let header = csv::rows(text).next()?.ok()?;
+    let names: Vec<String> = header
         .iter()
         .map(|f| f.trim().to_ascii_lowercase())
         .collect();
@@ -168,8 +164,10 @@ fn unrecognised(text: &str) -> LabError {
 
 /// Text helpers shared by the importers: lines, CSV fields, numbers, time stamps.
 pub(crate) mod csv {
-    use std::borrow::Cow;
     use std::path::Path;
+
+    pub(crate) use caudal_io::{csv_string, Cell, CsvItem, CsvRecord};
+    use caudal_io::{CsvReader, CsvSyntaxError};
 
     use crate::error::LabError;
 
@@ -207,64 +205,33 @@ pub(crate) mod csv {
         line.trim_start().starts_with('#')
     }
 
-    /// The fields of one CSV line. A field that starts with `"` is quoted: it runs to the
-    /// next lone `"`, `""` inside stands for one `"`, and only a `,` or the end of the line
-    /// may follow the closing quote. Quoted fields cannot span lines.
-    pub(crate) fn split(line: &str, line_no: usize) -> Result<Vec<Cow<'_, str>>, LabError> {
-        let mut fields = Vec::new();
-        let mut rest = line;
-        loop {
-            let column = fields.len() + 1;
-            if let Some(quoted) = rest.strip_prefix('"') {
-                let mut value = String::new();
-                let mut chars = quoted.char_indices();
-                let after = loop {
-                    match chars.next() {
-                        None => {
-                            return Err(LabError::format(
-                                line_no,
-                                column,
-                                "a quoted field is not closed (a `\"` is missing)",
-                            ))
-                        }
-                        Some((i, '"')) => {
-                            if quoted[i + 1..].starts_with('"') {
-                                value.push('"');
-                                chars.next();
-                            } else {
-                                break &quoted[i + 1..];
-                            }
-                        }
-                        Some((_, c)) => value.push(c),
-                    }
-                };
-                fields.push(Cow::Owned(value));
-                if after.is_empty() {
-                    return Ok(fields);
-                }
-                match after.strip_prefix(',') {
-                    Some(next) => rest = next,
-                    None => {
-                        return Err(LabError::format(
-                            line_no,
-                            column,
-                            "text after the closing `\"` of a quoted field (expected `,`)",
-                        ))
-                    }
-                }
-            } else {
-                match rest.find(',') {
-                    Some(i) => {
-                        fields.push(Cow::Borrowed(&rest[..i]));
-                        rest = &rest[i + 1..];
-                    }
-                    None => {
-                        fields.push(Cow::Borrowed(rest));
-                        return Ok(fields);
-                    }
-                }
-            }
-        }
+    /// The rows and comment lines of `text`, read by caudal-io's CSV reader: fields may be
+    /// quoted (`"…"`, `""` for a quote, line breaks allowed inside), a broken quote is an
+    /// error at its line and column, and a line whose first non-blank character is `#` is a
+    /// comment. Blank lines are skipped.
+    pub(crate) fn items(text: &str) -> impl Iterator<Item = Result<CsvItem<'_>, LabError>> {
+        CsvReader::new(text)
+            .with_comments()
+            .map(|i| i.map_err(syntax))
+    }
+
+    /// The rows of `text` (see [`items`]), comment lines left out.
+    pub(crate) fn rows(text: &str) -> impl Iterator<Item = Result<CsvRecord<'_>, LabError>> {
+        items(text).filter_map(|i| match i {
+            Ok(CsvItem::Record(r)) => Some(Ok(r)),
+            Ok(CsvItem::Comment { .. }) => None,
+            Err(e) => Some(Err(e)),
+        })
+    }
+
+    /// The fields of a row, unquoted.
+    pub(crate) fn fields<'r>(rec: &'r CsvRecord<'_>) -> Vec<&'r str> {
+        rec.iter().collect()
+    }
+
+    /// A CSV syntax error as the importers report it.
+    fn syntax(e: CsvSyntaxError) -> LabError {
+        LabError::format(e.line, e.column, e.kind.to_string())
     }
 
     /// Check that a row has `width` fields; extra fields are allowed only if empty (as
@@ -428,28 +395,13 @@ pub(crate) mod csv {
 
     /// A number for a writer: shortest text that reads back to the same `f64`; empty for a
     /// non-finite value (a missing sample).
-    pub(crate) fn cell(v: f64) -> String {
-        if v.is_finite() {
-            format!("{v}")
-        } else {
-            String::new()
-        }
+    pub(crate) fn cell(v: f64) -> Cell<'static> {
+        Cell::FiniteOrEmpty(v)
     }
 
     /// A time stamp for a writer (always written, so a bad one is refused on reading).
-    pub(crate) fn time_cell(t: f64) -> String {
-        format!("{t}")
-    }
-
-    /// A text field for a writer: quoted when it holds `,`, `"` or `\r`; line breaks become
-    /// spaces (fields cannot span lines).
-    pub(crate) fn text_field(s: &str) -> String {
-        let s = s.replace('\n', " ");
-        if s.contains([',', '"', '\r']) || s.starts_with(['"', ' ']) {
-            format!("\"{}\"", s.replace('"', "\"\""))
-        } else {
-            s
-        }
+    pub(crate) fn time_cell(t: f64) -> Cell<'static> {
+        Cell::Num(t)
     }
 
     /// The text of the file at `path`. Bytes that are not UTF-8 (a Windows code page in a
@@ -469,22 +421,28 @@ pub(crate) mod csv {
     mod tests {
         use super::*;
 
+        /// The fields of the first row of `text`.
+        fn split(text: &str) -> Result<Vec<String>, LabError> {
+            rows(text).next().expect("a row").map(|r| r.to_vec())
+        }
+
         #[test]
         fn split_handles_quotes() {
-            let f = split(r#"a,"b,c","d""e",,"""""#, 1).unwrap();
+            let f = split(r#"a,"b,c","d""e",,"""""#).unwrap();
             assert_eq!(f, vec!["a", "b,c", "d\"e", "", "\""]);
-            assert_eq!(split("", 1).unwrap(), vec![""]);
-            assert_eq!(split(",", 1).unwrap(), vec!["", ""]);
-            assert_eq!(split("\"x\"", 1).unwrap(), vec!["x"]);
+            assert_eq!(split(",").unwrap(), vec!["", ""]);
+            assert_eq!(split("\"x\"").unwrap(), vec!["x"]);
+            // Quoted fields may now span lines.
+            assert_eq!(split("\"x\ny\",z").unwrap(), vec!["x\ny", "z"]);
         }
 
         #[test]
         fn split_refuses_open_quote() {
-            match split("a,\"b", 3) {
+            match split("# c\n\na,\"b") {
                 Err(LabError::Format { line, column, .. }) => assert_eq!((line, column), (3, 2)),
                 other => panic!("{other:?}"),
             }
-            match split("a,\"b\"c", 3) {
+            match split("# c\n\na,\"b\"c") {
                 Err(LabError::Format { line, column, .. }) => assert_eq!((line, column), (3, 2)),
                 other => panic!("{other:?}"),
             }
@@ -518,9 +476,9 @@ pub(crate) mod csv {
 
         #[test]
         fn text_fields_round_trip() {
-            for s in ["plain", "a,b", "q\"q", " lead", "\"", "a\rb"] {
-                let f = text_field(s);
-                assert_eq!(split(&f, 1).unwrap(), vec![s], "{s:?} → {f:?}");
+            for s in ["plain", "a,b", "q\"q", " lead", "\"", "a\rb", "a\nb"] {
+                let f = csv_string([[Cell::Text(s), Cell::Text("x")]]);
+                assert_eq!(split(&f).unwrap(), vec![s, "x"], "{s:?} → {f:?}");
             }
         }
     }

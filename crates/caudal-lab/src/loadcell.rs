@@ -66,54 +66,55 @@ pub fn parse_loadcell(text: &str, lever_ratio: Option<f64>) -> Result<ForceLog, 
     let mut log = ForceLog::default();
     let mut order = csv::TimeOrder::default();
 
-    for line in csv::lines(text) {
-        if line.text.trim().is_empty() {
-            continue;
-        }
-        if csv::is_comment(line.text) {
-            if let Some(v) = comment_value(line.text, "lever_ratio") {
-                if let Some((_, first)) = in_file {
-                    return Err(LabError::format(
-                        line.no,
-                        0,
-                        format!("lever_ratio is given a second time (first on line {first})"),
-                    ));
-                }
-                let r = v.parse::<f64>().ok().filter(|r| r.is_finite() && *r > 0.0);
-                match r {
-                    Some(r) if !v.is_empty() => in_file = Some((r, line.no)),
-                    _ => {
+    for item in csv::items(text) {
+        let rec = match item? {
+            csv::CsvItem::Comment { line, text } => {
+                if let Some(v) = comment_value(text, "lever_ratio") {
+                    if let Some((_, first)) = in_file {
                         return Err(LabError::format(
-                            line.no,
+                            line,
                             0,
-                            format!(
-                                "lever_ratio must be a finite number > 0, found `{}`",
-                                csv::shorten(v, 40)
-                            ),
-                        ))
+                            format!("lever_ratio is given a second time (first on line {first})"),
+                        ));
+                    }
+                    let r = v.parse::<f64>().ok().filter(|r| r.is_finite() && *r > 0.0);
+                    match r {
+                        Some(r) if !v.is_empty() => in_file = Some((r, line)),
+                        _ => {
+                            return Err(LabError::format(
+                                line,
+                                0,
+                                format!(
+                                    "lever_ratio must be a finite number > 0, found `{}`",
+                                    csv::shorten(v, 40)
+                                ),
+                            ))
+                        }
                     }
                 }
+                continue;
             }
-            continue;
-        }
-        let fields = csv::split(line.text, line.no)?;
+            csv::CsvItem::Record(rec) => rec,
+        };
+        let line_no = rec.line();
+        let fields = csv::fields(&rec);
         let Some((hline, tc, fc, scale, width)) = header else {
-            header = Some(read_header(&fields, line.no)?);
+            header = Some(read_header(&fields, line_no)?);
             continue;
         };
         csv::check_width(
             &fields,
             width,
-            line.no,
+            line_no,
             &format!("the header on line {hline}"),
         )?;
-        let cell = |c: usize| fields.get(c).map_or("", |f| f.as_ref());
-        let t = csv::required_number(cell(tc), line.no, tc + 1, "the time")?;
-        order.check(t, line.no, tc + 1)?;
-        let f = csv::number(cell(fc), line.no, fc + 1)? * scale;
+        let cell = |c: usize| fields.get(c).copied().unwrap_or("");
+        let t = csv::required_number(cell(tc), line_no, tc + 1, "the time")?;
+        order.check(t, line_no, tc + 1)?;
+        let f = csv::number(cell(fc), line_no, fc + 1)? * scale;
         if f.is_infinite() {
             return Err(LabError::format(
-                line.no,
+                line_no,
                 fc + 1,
                 "the force is out of range once converted to newtons",
             ));
@@ -200,13 +201,18 @@ pub fn read_loadcell(path: &Path, lever_ratio: Option<f64>) -> Result<ForceLog, 
 /// Write `log` as CSV: `# lever_ratio = …`, the header `t_s,force_n`, one row per time stamp
 /// (missing samples, and samples past the end of a shorter force vector, as empty cells).
 pub fn write_loadcell(log: &ForceLog) -> String {
-    let mut out = format!("# lever_ratio = {}\nt_s,force_n\n", log.lever_ratio);
-    for (k, &t) in log.t.iter().enumerate() {
-        out.push_str(&csv::time_cell(t));
-        out.push(',');
-        out.push_str(&csv::cell(log.force_n.get(k).copied().unwrap_or(f64::NAN)));
-        out.push('\n');
-    }
+    let mut out = format!(
+        "# lever_ratio = {}\n",
+        caudal_io::format_f64(log.lever_ratio)
+    );
+    let header = [csv::Cell::Text("t_s"), csv::Cell::Text("force_n")];
+    let rows = log.t.iter().enumerate().map(|(k, &t)| {
+        [
+            csv::time_cell(t),
+            csv::cell(log.force_n.get(k).copied().unwrap_or(f64::NAN)),
+        ]
+    });
+    out.push_str(&csv::csv_string(std::iter::once(header).chain(rows)));
     out
 }
 

@@ -286,22 +286,24 @@ pub fn parse_motive(text: &str) -> Result<MotionTake, LabError> {
 /// Read a Motive CSV export with the vertical axis given (`None`: the file's `Up Axis` pair,
 /// else Y). Use `Some(UpAxis::Z)` for a take exported with a Z-up axis convention.
 pub fn parse_motive_with(text: &str, up_axis: Option<UpAxis>) -> Result<MotionTake, LabError> {
-    let mut lines = csv::lines(text).filter(|l| !l.text.trim().is_empty());
-    let Some(first) = lines.next() else {
+    let mut lines = csv::rows(text);
+    let Some(first) = lines.next().transpose()? else {
         return Err(LabError::format(
             1,
             0,
             "the file is empty (a Motive export starts with `Format Version,…`)",
         ));
     };
-    let meta = read_meta(first.text, first.no)?;
+    let meta = read_meta(&csv::fields(&first), first.line())?;
     let up = up_axis.or(meta.up_axis).unwrap_or_default();
 
     // Header rows up to the column row.
     let mut rows: HashMap<&'static str, (usize, Vec<String>)> = HashMap::new();
     let mut frame_row: Option<(usize, Vec<String>)> = None;
-    for line in lines.by_ref() {
-        let fields = csv::split(line.text, line.no)?;
+    for rec in lines.by_ref() {
+        let rec = rec?;
+        let line_no = rec.line();
+        let fields = rec.to_vec();
         if fields.iter().all(|f| f.trim().is_empty()) {
             continue;
         }
@@ -310,7 +312,7 @@ pub fn parse_motive_with(text: &str, up_axis: Option<UpAxis>) -> Result<MotionTa
             let time = fields.get(1).map_or("", |f| f.trim());
             if !time.to_ascii_lowercase().starts_with("time") {
                 return Err(LabError::format(
-                    line.no,
+                    line_no,
                     2,
                     format!(
                         "expected `Time (Seconds)` in the column row, found `{}`",
@@ -318,15 +320,12 @@ pub fn parse_motive_with(text: &str, up_axis: Option<UpAxis>) -> Result<MotionTa
                     ),
                 ));
             }
-            frame_row = Some((
-                line.no,
-                fields.into_iter().map(|f| f.into_owned()).collect(),
-            ));
+            frame_row = Some((line_no, fields));
             break;
         }
         if !head.is_empty() {
             return Err(LabError::format(
-                line.no,
+                line_no,
                 1,
                 format!(
                     "expected a header row (`,Type,…`, `,Name,…`, `,ID,…`, `,,Position,…`) or \
@@ -346,18 +345,12 @@ pub fn parse_motive_with(text: &str, up_axis: Option<UpAxis>) -> Result<MotionTa
         };
         if let Some((prev, _)) = rows.get(key) {
             return Err(LabError::format(
-                line.no,
+                line_no,
                 2,
                 format!("a second `{key}` header row (the first is on line {prev})"),
             ));
         }
-        rows.insert(
-            key,
-            (
-                line.no,
-                fields.into_iter().map(|f| f.into_owned()).collect(),
-            ),
-        );
+        rows.insert(key, (line_no, fields));
     }
     let Some((frame_line, axes)) = frame_row else {
         return Err(LabError::format(
@@ -395,7 +388,7 @@ pub fn parse_motive_with(text: &str, up_axis: Option<UpAxis>) -> Result<MotionTa
     let layout = Layout::build(types, names, ids, kinds, &axes, frame_line)?;
     if !layout.bodies.is_empty() && meta.rotation.is_none() {
         return Err(LabError::format(
-            first.no,
+            first.line(),
             0,
             "the file has rigid bodies but line 1 gives no `Rotation Type`",
         ));
@@ -406,7 +399,7 @@ pub fn parse_motive_with(text: &str, up_axis: Option<UpAxis>) -> Result<MotionTa
     }
     let Some((unit, _)) = meta.length_unit else {
         return Err(LabError::format(
-            first.no,
+            first.line(),
             0,
             "line 1 gives no `Length Units` (Meters, Centimeters or Millimeters)",
         ));
@@ -439,14 +432,16 @@ pub fn parse_motive_with(text: &str, up_axis: Option<UpAxis>) -> Result<MotionTa
         UpAxis::Y => (2, -1.0),
         UpAxis::Z => (1, 1.0),
     };
-    for line in lines {
-        let fields = csv::split(line.text, line.no)?;
-        csv::check_width(&fields, width, line.no, &what)?;
-        csv::required_number(&fields[0], line.no, 1, "the frame number")?;
-        let t = csv::required_number(&fields[1], line.no, 2, "the time")?;
-        order.check(t, line.no, 2)?;
+    for rec in lines {
+        let rec = rec?;
+        let line_no = rec.line();
+        let fields = csv::fields(&rec);
+        csv::check_width(&fields, width, line_no, &what)?;
+        csv::required_number(fields[0], line_no, 1, "the frame number")?;
+        let t = csv::required_number(fields[1], line_no, 2, "the time")?;
+        order.check(t, line_no, 2)?;
         for &c in &layout.numeric {
-            cells[c] = csv::number(&fields[c], line.no, c + 1)?;
+            cells[c] = csv::number(fields[c], line_no, c + 1)?;
         }
         times.push(t);
         for (b, track) in layout.bodies.iter().zip(take.bodies.iter_mut()) {
@@ -455,7 +450,7 @@ pub fn parse_motive_with(text: &str, up_axis: Option<UpAxis>) -> Result<MotionTa
             track.t.push(t);
             track.x.push(p[0] / scale);
             track.y.push(v * p[h] / scale);
-            track.yaw.push(b.yaw(&cells, rotation, up, line.no)?);
+            track.yaw.push(b.yaw(&cells, rotation, up, line_no)?);
         }
         for (m, track) in layout.markers.iter().zip(take.markers.iter_mut()) {
             let p = m.pos.map(|c| c.map_or(f64::NAN, |c| cells[c]));
@@ -493,8 +488,7 @@ struct Meta {
     up_axis: Option<UpAxis>,
 }
 
-fn read_meta(line: &str, line_no: usize) -> Result<Meta, LabError> {
-    let fields = csv::split(line, line_no)?;
+fn read_meta(fields: &[&str], line_no: usize) -> Result<Meta, LabError> {
     if !fields[0].trim().eq_ignore_ascii_case("Format Version") {
         return Err(LabError::format(
             line_no,
@@ -909,37 +903,56 @@ pub fn write_motive(take: &MotionTake, opts: &MotiveWriteOptions) -> String {
         }
     };
     let n = times.len();
-    let mut out = String::new();
-    out.push_str(&format!(
-        "Format Version,1.23,Take Name,{},Take Notes,,Capture Frame Rate,{rate_text},\
-         Export Frame Rate,{rate_text},Capture Start Time,2000-01-01 12.00.00.000 AM,\
-         Total Frames in Take,{n},Total Exported Frames,{n},Rotation Type,{},Length Units,{},\
-         Coordinate Space,Global,Up Axis,{}\n\n",
-        csv::text_field(&opts.take_name),
+    let n_text = n.to_string();
+    let line1 = [
+        "Format Version",
+        "1.23",
+        "Take Name",
+        &opts.take_name,
+        "Take Notes",
+        "",
+        "Capture Frame Rate",
+        &rate_text,
+        "Export Frame Rate",
+        &rate_text,
+        "Capture Start Time",
+        "2000-01-01 12.00.00.000 AM",
+        "Total Frames in Take",
+        &n_text,
+        "Total Exported Frames",
+        &n_text,
+        "Rotation Type",
         opts.rotation.name(),
+        "Length Units",
         opts.length_unit.name(),
-        opts.up_axis.name()
-    ));
+        "Coordinate Space",
+        "Global",
+        "Up Axis",
+        opts.up_axis.name(),
+    ];
+    // Line 1, then the blank line Motive writes.
+    let mut out = csv::csv_string([line1.map(csv::Cell::Text)]);
+    out.push('\n');
+
     let rot_axes: &[&str] = match opts.rotation {
         RotationType::Quaternion => &["X", "Y", "Z", "W"],
         RotationType::Euler(_) => &["X", "Y", "Z"],
     };
-    let mut type_row = String::from(",Type");
-    let mut name_row = String::from(",Name");
-    let mut id_row = String::from(",ID");
-    let mut kind_row = String::from(",");
-    let mut axis_row = String::from("Frame,Time (Seconds)");
+    let mut type_row = vec!["".to_string(), "Type".to_string()];
+    let mut name_row = vec!["".to_string(), "Name".to_string()];
+    let mut id_row = vec!["".to_string(), "ID".to_string()];
+    let mut kind_row = vec!["".to_string(), "".to_string()];
+    let mut axis_row = vec!["Frame".to_string(), "Time (Seconds)".to_string()];
     let mut id = 0usize;
     let mut columns = |ty: &str, name: &str, groups: &[(&str, &[&str])]| {
         id += 1;
         for (kind, axes) in groups {
             for a in axes.iter() {
-                type_row.push_str(&format!(",{ty}"));
-                name_row.push(',');
-                name_row.push_str(&csv::text_field(name));
-                id_row.push_str(&format!(",{id}"));
-                kind_row.push_str(&format!(",{kind}"));
-                axis_row.push_str(&format!(",{a}"));
+                type_row.push(ty.to_string());
+                name_row.push(name.to_string());
+                id_row.push(id.to_string());
+                kind_row.push(kind.to_string());
+                axis_row.push(a.to_string());
             }
         }
     };
@@ -953,10 +966,12 @@ pub fn write_motive(take: &MotionTake, opts: &MotiveWriteOptions) -> String {
     for m in &take.markers {
         columns("Marker", &m.name, &[("Position", &["X", "Y", "Z"])]);
     }
-    for row in [type_row, name_row, id_row, kind_row, axis_row] {
-        out.push_str(&row);
-        out.push('\n');
-    }
+    let header = [type_row, name_row, id_row, kind_row, axis_row];
+    out.push_str(&csv::csv_string(
+        header
+            .iter()
+            .map(|r| r.iter().map(|f| csv::Cell::Text(f)).collect::<Vec<_>>()),
+    ));
 
     let s = opts.length_unit.per_meter();
     let get = |v: &[f64], k: usize| v.get(k).copied().unwrap_or(f64::NAN);
@@ -976,8 +991,9 @@ pub fn write_motive(take: &MotionTake, opts: &MotiveWriteOptions) -> String {
         UpAxis::Y => 1,
         UpAxis::Z => 2,
     };
-    for (k, &t) in times.iter().enumerate() {
-        out.push_str(&format!("{k},{}", csv::time_cell(t)));
+    let rows = times.iter().enumerate().map(|(k, &t)| {
+        let frame = i64::try_from(k).unwrap_or(i64::MAX);
+        let mut row = vec![csv::Cell::Int(frame), csv::time_cell(t)];
         for b in &take.bodies {
             let yaw = get(&b.yaw, k);
             let rot: Vec<f64> = match opts.rotation {
@@ -993,25 +1009,19 @@ pub fn write_motive(take: &MotionTake, opts: &MotiveWriteOptions) -> String {
                     e.to_vec()
                 }
             };
-            for r in rot {
-                out.push(',');
-                if yaw.is_finite() {
-                    out.push_str(&csv::cell(r));
-                }
-            }
-            for p in lift(get(&b.x, k), get(&b.y, k)) {
-                out.push(',');
-                out.push_str(&csv::cell(p));
-            }
+            // No rotation at all where the yaw is missing.
+            row.extend(
+                rot.into_iter()
+                    .map(|r| csv::cell(if yaw.is_finite() { r } else { f64::NAN })),
+            );
+            row.extend(lift(get(&b.x, k), get(&b.y, k)).map(csv::cell));
         }
         for m in &take.markers {
-            for p in lift(get(&m.x, k), get(&m.y, k)) {
-                out.push(',');
-                out.push_str(&csv::cell(p));
-            }
+            row.extend(lift(get(&m.x, k), get(&m.y, k)).map(csv::cell));
         }
-        out.push('\n');
-    }
+        row
+    });
+    out.push_str(&csv::csv_string(rows));
     out
 }
 

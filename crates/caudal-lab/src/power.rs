@@ -209,13 +209,12 @@ pub fn parse_power(text: &str) -> Result<PowerLog, LabError> {
     let mut log = PowerLog::default();
     let mut order = csv::TimeOrder::default();
     let mut row: Vec<f64> = Vec::new();
-    for line in csv::lines(text) {
-        if line.text.trim().is_empty() || csv::is_comment(line.text) {
-            continue;
-        }
-        let fields = csv::split(line.text, line.no)?;
+    for rec in csv::rows(text) {
+        let rec = rec?;
+        let line_no = rec.line();
+        let fields = csv::fields(&rec);
         let Some(h) = &header else {
-            let h = read_header(&fields, line.no)?;
+            let h = read_header(&fields, line_no)?;
             log.motors = h
                 .motors
                 .iter()
@@ -230,18 +229,18 @@ pub fn parse_power(text: &str) -> Result<PowerLog, LabError> {
         csv::check_width(
             &fields,
             h.width,
-            line.no,
+            line_no,
             &format!("the header on line {}", h.line),
         )?;
-        let cell = |c: usize| fields.get(c).map_or("", |f| f.as_ref());
-        let t = csv::required_number(cell(h.time), line.no, h.time + 1, "the time")?;
-        order.check(t, line.no, h.time + 1)?;
+        let cell = |c: usize| fields.get(c).copied().unwrap_or("");
+        let t = csv::required_number(cell(h.time), line_no, h.time + 1, "the time")?;
+        order.check(t, line_no, h.time + 1)?;
         row.clear();
         for (c, f) in fields.iter().enumerate().take(h.width) {
             row.push(if c == h.time {
                 t
             } else {
-                csv::number(f.as_ref(), line.no, c + 1)?
+                csv::number(f, line_no, c + 1)?
             });
         }
         log.t.push(t);
@@ -294,23 +293,22 @@ pub fn write_power(log: &PowerLog) -> String {
         }
         used.push(n);
     }
-    let mut out = String::from("t_s");
+    let mut header = vec!["t_s".to_string()];
     for n in &used {
-        out.push_str(&format!(",voltage_{n}_v,current_{n}_a"));
+        header.push(format!("voltage_{n}_v"));
+        header.push(format!("current_{n}_a"));
     }
-    out.push('\n');
     let get = |v: &[f64], k: usize| v.get(k).copied().unwrap_or(f64::NAN);
-    for (k, &t) in log.t.iter().enumerate() {
-        out.push_str(&csv::time_cell(t));
+    let rows = log.t.iter().enumerate().map(|(k, &t)| {
+        let mut row = vec![csv::time_cell(t)];
         for m in &log.motors {
-            out.push(',');
-            out.push_str(&csv::cell(get(&m.voltage_v, k)));
-            out.push(',');
-            out.push_str(&csv::cell(get(&m.current_a, k)));
+            row.push(csv::cell(get(&m.voltage_v, k)));
+            row.push(csv::cell(get(&m.current_a, k)));
         }
-        out.push('\n');
-    }
-    out
+        row
+    });
+    let header: Vec<csv::Cell<'_>> = header.iter().map(|h| csv::Cell::Text(h)).collect();
+    csv::csv_string(std::iter::once(header).chain(rows))
 }
 
 #[cfg(test)]

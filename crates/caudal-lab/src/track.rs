@@ -24,7 +24,8 @@
 //!     `yaw_deg` (degrees) or `yaw_rad` (radians).
 //!
 //!   Any other column name is refused.
-//! - Rows: comma-separated, as many fields as the header (further fields must be empty).
+//! - Rows: comma-separated, as many fields as the header (further fields must be empty);
+//!   fields may be quoted (`"…"`, `""` for a quote).
 //!   The time must be a finite number, increasing strictly from row to row. An empty x, y or
 //!   yaw cell, or the text `NaN` (any case), is a dropped sample (`NaN`); any other cell must
 //!   be a finite decimal number (`inf` and other text are refused).
@@ -86,38 +87,39 @@ pub fn parse_track(text: &str) -> Result<PoseTrack, LabError> {
     let mut order = csv::TimeOrder::default();
     let mut values = [0.0f64; 4];
 
-    for line in csv::lines(text) {
-        if line.text.trim().is_empty() {
-            continue;
-        }
-        if csv::is_comment(line.text) {
-            if let Some(v) = comment_value(line.text, "name") {
-                if !v.is_empty() {
-                    name = Some(v.to_string());
+    for item in csv::items(text) {
+        let rec = match item? {
+            csv::CsvItem::Comment { text, .. } => {
+                if let Some(v) = comment_value(text, "name") {
+                    if !v.is_empty() {
+                        name = Some(v.to_string());
+                    }
                 }
+                continue;
             }
-            continue;
-        }
-        let fields = csv::split(line.text, line.no)?;
+            csv::CsvItem::Record(rec) => rec,
+        };
+        let line_no = rec.line();
+        let fields = csv::fields(&rec);
         let Some((hline, cols, scale, width)) = header else {
-            header = Some(read_header(&fields, line.no)?);
+            header = Some(read_header(&fields, line_no)?);
             continue;
         };
         csv::check_width(
             &fields,
             width,
-            line.no,
+            line_no,
             &format!("the header on line {hline}"),
         )?;
         for (k, (&c, v)) in cols.iter().zip(values.iter_mut()).enumerate() {
-            let cell = fields.get(c).map_or("", |f| f.as_ref());
+            let cell = fields.get(c).copied().unwrap_or("");
             *v = if k == 0 {
-                csv::required_number(cell, line.no, c + 1, "the time")?
+                csv::required_number(cell, line_no, c + 1, "the time")?
             } else {
-                csv::number(cell, line.no, c + 1)? / scale[k]
+                csv::number(cell, line_no, c + 1)? / scale[k]
             };
         }
-        order.check(values[0], line.no, cols[0] + 1)?;
+        order.check(values[0], line_no, cols[0] + 1)?;
         track.t.push(values[0]);
         track.x.push(values[1]);
         track.y.push(values[2]);
@@ -208,25 +210,25 @@ pub fn read_track(path: &Path) -> Result<PoseTrack, LabError> {
 
 /// Write `track` as CSV: a `# name = …` comment, the header `t_s,x_m,y_m,yaw_deg`, one row
 /// per time stamp (missing samples as empty cells). Samples past the end of a shorter vector
-/// are written as empty cells. A `\n` in the name becomes a space.
+/// are written as empty cells. A line break (`\n` or `\r`) in the name becomes a space.
 pub fn write_track(track: &PoseTrack) -> String {
     let mut out = String::new();
-    // Only a line break can break the comment line; a `\r` inside the name reads back as is.
-    out.push_str(&format!("# name = {}\n", track.name.replace('\n', " ")));
-    out.push_str("t_s,x_m,y_m,yaw_deg\n");
+    // Only a line break can break the comment line.
+    out.push_str(&format!(
+        "# name = {}\n",
+        track.name.replace(['\n', '\r'], " ")
+    ));
     let get = |v: &[f64], k: usize| v.get(k).copied().unwrap_or(f64::NAN);
-    for (k, &t) in track.t.iter().enumerate() {
-        out.push_str(&csv::time_cell(t));
-        for v in [
-            get(&track.x, k),
-            get(&track.y, k),
-            get(&track.yaw, k).to_degrees(),
-        ] {
-            out.push(',');
-            out.push_str(&csv::cell(v));
-        }
-        out.push('\n');
-    }
+    let header = ["t_s", "x_m", "y_m", "yaw_deg"].map(csv::Cell::Text);
+    let rows = track.t.iter().enumerate().map(|(k, &t)| {
+        [
+            csv::time_cell(t),
+            csv::cell(get(&track.x, k)),
+            csv::cell(get(&track.y, k)),
+            csv::cell(get(&track.yaw, k).to_degrees()),
+        ]
+    });
+    out.push_str(&csv::csv_string(std::iter::once(header).chain(rows)));
     out
 }
 

@@ -24,6 +24,7 @@
 //! ```
 
 use crate::case::{run_robot, Case, StudyError};
+use caudal_io::{Cell, CsvReader, CsvRecord, CsvSyntaxKind, CsvWriter};
 use caudal_robots::spec::JointModel;
 use caudal_robots::{robot_from_table, Robot, RobotError};
 use rayon::prelude::*;
@@ -559,62 +560,86 @@ fn set_undulating(t: &mut toml::Table, n: f64) -> Result<(), StudyError> {
     set_path(t, "fin.length_m", fin_new)
 }
 
-fn fmt(v: f64) -> String {
-    format!("{v}")
+/// Writes one row of `results.csv` (case, parameter values, metrics, wall time, error) and
+/// flushes it, so that a killed run loses at most the row being written.
+fn write_result_row<W: Write>(w: &mut CsvWriter<W>, row: &Row) -> std::io::Result<()> {
+    let case = i64::try_from(row.case).unwrap_or(i64::MAX);
+    let cells = std::iter::once(Cell::Int(case))
+        .chain(row.values.iter().chain(&row.metrics).map(|v| Cell::Num(*v)))
+        .chain([
+            Cell::Num(row.wall_time_s),
+            Cell::Text(row.error.as_deref().unwrap_or("")),
+        ]);
+    w.write_row(cells)?;
+    w.flush()
 }
 
-fn csv_line(row: &Row) -> String {
-    let mut s = row.case.to_string();
-    for v in row.values.iter().chain(&row.metrics) {
-        s.push(',');
-        s.push_str(&fmt(*v));
+/// A row of `results.csv` back from its fields; `None` if it is not one of this study's.
+fn parse_result_row(rec: &CsvRecord<'_>, width: usize) -> Option<Row> {
+    if rec.len() != width || width < 3 {
+        return None;
     }
-    s.push(',');
-    s.push_str(&fmt(row.wall_time_s));
-    s.push(',');
-    if let Some(e) = &row.error {
-        s.push('"');
-        s.push_str(&e.replace('"', "'").replace('\n', " "));
-        s.push('"');
-    }
-    s.push('\n');
-    s
-}
-
-fn parse_line(line: &str, width: usize) -> Option<Row> {
-    // The error column is last and may contain commas: split the numeric part first.
-    let mut parts = line.splitn(width, ',');
-    let case: usize = parts.next()?.parse().ok()?;
-    let mut nums = Vec::with_capacity(width - 2);
-    for _ in 0..width - 2 {
-        nums.push(parts.next()?.parse::<f64>().ok()?);
-    }
-    let err = parts.next()?;
+    let case: usize = rec.get(0)?.trim().parse().ok()?;
+    let nums: Vec<f64> = (1..width - 1)
+        .map(|i| rec.get(i)?.trim().parse::<f64>().ok())
+        .collect::<Option<_>>()?;
+    let err = rec.get(width - 1)?;
     let nm = METRICS.len();
-    let np = nums.len() - nm - 1;
+    let np = nums.len().checked_sub(nm + 1)?;
     Some(Row {
         case,
         values: nums[..np].to_vec(),
         metrics: nums[np..np + nm].to_vec(),
         wall_time_s: nums[np + nm],
-        error: if err.is_empty() {
-            None
-        } else {
-            Some(err.trim_matches('"').to_string())
-        },
+        error: (!err.is_empty()).then(|| err.to_string()),
     })
 }
 
-/// Read the finished rows of a results file; a torn last line (a killed run) is cut off.
+/// Read the finished rows of a results file. A torn last row (a killed run: no line break
+/// after it, a quoted error message cut short, a character cut in half) is cut off the file,
+/// so that appended rows start on a line of their own.
 pub fn read_results(path: &Path, header: &[String]) -> Result<Vec<Row>, StudyError> {
-    let io = |e: std::io::Error| {
-        bad(
-            &path.display().to_string(),
-            format!("a readable results file ({e})"),
-        )
-    };
+    let name = path.display().to_string();
+    let io = |e: std::io::Error| bad(&name, format!("a readable results file ({e})"));
     let bytes = std::fs::read(path).map_err(io)?;
-    let end = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |p| p + 1);
+    let text = match std::str::from_utf8(&bytes) {
+        Ok(t) => t,
+        // A multi-byte character cut short at the very end is a torn row too.
+        Err(e) if e.error_len().is_none() => {
+            std::str::from_utf8(&bytes[..e.valid_up_to()]).unwrap_or_default()
+        }
+        Err(e) => {
+            return Err(bad(
+                &name,
+                format!("a UTF-8 results file (byte {})", e.valid_up_to()),
+            ))
+        }
+    };
+    let mut end = 0;
+    let mut rows = Vec::new();
+    let mut header_seen = false;
+    for rec in CsvReader::new(text).records() {
+        let rec = match rec {
+            Ok(rec) if rec.is_terminated() => rec,
+            // Not ended by a line break: cut off while it was written.
+            Ok(_) => break,
+            // An open quote runs to the end of the file: the row was cut inside its error.
+            Err(e) if e.kind == CsvSyntaxKind::UnclosedQuote => break,
+            Err(e) => return Err(bad(&name, format!("a readable results file ({e})"))),
+        };
+        end = rec.span().end;
+        if !header_seen {
+            if !rec.iter().eq(header.iter().map(String::as_str)) {
+                return Err(bad(
+                    &name,
+                    "a results file of this study (its columns differ: use another --out)",
+                ));
+            }
+            header_seen = true;
+            continue;
+        }
+        rows.extend(parse_result_row(&rec, header.len()));
+    }
     if end < bytes.len() {
         let f = std::fs::OpenOptions::new()
             .write(true)
@@ -622,18 +647,7 @@ pub fn read_results(path: &Path, header: &[String]) -> Result<Vec<Row>, StudyErr
             .map_err(io)?;
         f.set_len(end as u64).map_err(io)?;
     }
-    let text = String::from_utf8_lossy(&bytes[..end]);
-    let mut lines = text.lines();
-    let Some(h) = lines.next() else {
-        return Ok(Vec::new());
-    };
-    if h != header.join(",") {
-        return Err(bad(
-            &path.display().to_string(),
-            "a results file of this study (its columns differ: use another --out)",
-        ));
-    }
-    Ok(lines.filter_map(|l| parse_line(l, header.len())).collect())
+    Ok(rows)
 }
 
 /// Run the study's cases; with `out`, append each finished row to `out/results.csv` as it
@@ -680,16 +694,19 @@ pub fn sweep_shard(
             if path.exists() {
                 done = read_results(&path, &header)?;
             }
-            let mut f = std::fs::OpenOptions::new()
+            let f = std::fs::OpenOptions::new()
                 .create(true)
                 .append(true)
                 .open(&path)
                 .map_err(ioe)?;
-            if done.is_empty() && f.metadata().map_err(ioe)?.len() == 0 {
-                f.write_all((header.join(",") + "\n").as_bytes())
+            let empty = f.metadata().map_err(ioe)?.len() == 0;
+            let mut w = CsvWriter::new(f);
+            if done.is_empty() && empty {
+                w.write_texts(header.iter().map(String::as_str))
+                    .and_then(|()| w.flush())
                     .map_err(ioe)?;
             }
-            Some(Mutex::new(f))
+            Some(Mutex::new(w))
         }
         None => None,
     };
@@ -710,10 +727,7 @@ pub fn sweep_shard(
             let row = study.run(k);
             if let Some(w) = &writer {
                 if let Ok(mut f) = w.lock() {
-                    if let Err(e) = f
-                        .write_all(csv_line(&row).as_bytes())
-                        .and_then(|_| f.flush())
-                    {
+                    if let Err(e) = write_result_row(&mut *f, &row) {
                         if let Ok(mut we) = write_err.lock() {
                             *we = Some(e.to_string());
                         }
@@ -749,4 +763,101 @@ pub fn write_parquet(path: &Path, study: &Study, rows: &[Row]) -> Result<(), Stu
     t.push("wall_time_s", rows.iter().map(|r| r.wall_time_s).collect());
     caudal_io::write_parquet(path, &t)
         .map_err(|e| bad(&path.display().to_string(), format!("writable ({e})")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn header(np: usize) -> Vec<String> {
+        let mut h = vec!["case".to_string()];
+        h.extend((0..np).map(|i| format!("p{i}")));
+        h.extend(METRICS.iter().map(|m| m.to_string()));
+        h.push("wall_time_s".into());
+        h.push("error".into());
+        h
+    }
+
+    fn row(case: usize, error: Option<&str>) -> Row {
+        Row {
+            case,
+            values: vec![0.1 * case as f64, 1e-300],
+            metrics: (0..METRICS.len())
+                .map(|i| if i == 3 { f64::NAN } else { i as f64 / 7.0 })
+                .collect(),
+            wall_time_s: 1.25,
+            error: error.map(str::to_string),
+        }
+    }
+
+    fn same(a: &Row, b: &Row) {
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(a.case, b.case);
+        assert_eq!(bits(&a.values), bits(&b.values));
+        assert_eq!(bits(&a.metrics), bits(&b.metrics));
+        assert_eq!(a.wall_time_s, b.wall_time_s);
+        assert_eq!(a.error, b.error);
+    }
+
+    /// A results file in a fresh folder, written with the sweep's own writer.
+    fn results_file(name: &str, rows: &[Row]) -> PathBuf {
+        let dir =
+            std::env::temp_dir().join(format!("caudal-results-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("dir");
+        let path = dir.join("results.csv");
+        let mut w = CsvWriter::new(std::fs::File::create(&path).expect("create"));
+        w.write_texts(header(2).iter().map(String::as_str))
+            .expect("header");
+        for r in rows {
+            write_result_row(&mut w, r).expect("row");
+        }
+        path
+    }
+
+    /// Regression: the row writer replaced `"` with `'` and line breaks with spaces in an
+    /// error message; a message now reads back exactly as it was.
+    #[test]
+    fn error_messages_with_quotes_and_newlines_round_trip() {
+        let msg = "servo \"2\" cannot reach 3 Hz,\nmax 1.8 Hz; 'quoted' too\r\nend";
+        let rows = [row(0, None), row(1, Some(msg)), row(2, Some("plain"))];
+        let path = results_file("quotes", &rows);
+        let back = read_results(&path, &header(2)).expect("read");
+        assert_eq!(back.len(), rows.len());
+        for (a, b) in rows.iter().zip(&back) {
+            same(a, b);
+        }
+    }
+
+    /// A run killed mid-row leaves a torn last row; resuming drops it and cuts it off the file,
+    /// wherever the cut fell (in a number, inside a quoted multi-line message, in a character).
+    #[test]
+    fn torn_last_rows_are_cut_off() {
+        let rows = [row(0, None), row(1, Some("a \"b\"\nc, é"))];
+        let whole = std::fs::read(results_file("whole", &rows)).expect("bytes");
+        let text = String::from_utf8(whole.clone()).expect("utf8");
+        let last_row_start = text.find("\n1,").expect("row 1") + 1;
+        for cut in last_row_start + 1..whole.len() {
+            let path = results_file("torn", &rows);
+            std::fs::write(&path, &whole[..cut]).expect("cut");
+            let back = read_results(&path, &header(2)).expect("read");
+            assert_eq!(back.len(), 1, "cut at {cut}");
+            same(&back[0], &rows[0]);
+            assert_eq!(
+                std::fs::read(&path).expect("bytes"),
+                &whole[..last_row_start],
+                "cut at {cut}"
+            );
+        }
+        // The whole file reads whole and is left as it is.
+        let path = results_file("whole", &rows);
+        assert_eq!(read_results(&path, &header(2)).expect("read").len(), 2);
+        assert_eq!(std::fs::read(&path).expect("bytes"), whole);
+    }
+
+    #[test]
+    fn another_study_s_results_are_refused() {
+        let path = results_file("other", &[row(0, None)]);
+        assert!(read_results(&path, &header(3)).is_err());
+    }
 }
