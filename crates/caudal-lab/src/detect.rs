@@ -200,11 +200,6 @@ pub(crate) mod csv {
         lines(text).last().map_or(1, |l| l.no + 1)
     }
 
-    /// Whether a line is a `#` comment (first non-blank character `#`).
-    pub(crate) fn is_comment(line: &str) -> bool {
-        line.trim_start().starts_with('#')
-    }
-
     /// The rows and comment lines of `text`, read by caudal-io's CSV reader: fields may be
     /// quoted (`"…"`, `""` for a quote, line breaks allowed inside), a broken quote is an
     /// error at its line and column, and a line whose first non-blank character is `#` is a
