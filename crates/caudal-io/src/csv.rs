@@ -266,7 +266,8 @@ impl<'a> CsvRecord<'a> {
 pub enum CsvItem<'a> {
     /// A row of fields.
     Record(CsvRecord<'a>),
-    /// A line whose first non-blank character is `#`, as it stands (without its line break).
+    /// A line whose first non-blank character is `#`, as it stands (without its line break;
+    /// a comment ends at `\n` only, so a lone `\r` inside it is kept).
     Comment {
         /// Its line, counting from 1.
         line: usize,
@@ -352,10 +353,9 @@ impl<'a> CsvReader<'a> {
     /// With comments on: if the line starting at `start` is a comment, its end (before the
     /// line break).
     fn comment_end(&self, start: usize) -> Option<usize> {
+        // A comment runs to the next `\n`: a lone `\r` inside it is text.
         let rest = &self.text[start..];
-        let end = rest
-            .find(['\n', '\r'])
-            .map_or(self.text.len(), |e| start + e);
+        let end = rest.find('\n').map_or(self.text.len(), |e| start + e);
         self.text[start..end]
             .trim_start()
             .starts_with('#')
@@ -655,7 +655,7 @@ mod tests {
 
     #[test]
     fn comments_are_handed_over() {
-        let text = "# one, \"two\nt,x\n  # three\n1,2\n#\n";
+        let text = "# one, \"two\nt,x\n  # th\rree\r\n1,2\n#\n";
         let items: Vec<String> = CsvReader::new(text)
             .with_comments()
             .map(|i| match i.expect("parse") {
@@ -665,7 +665,7 @@ mod tests {
             .collect();
         assert_eq!(
             items,
-            ["1:# one, \"two", "2=t|x", "3:  # three", "4=1|2", "5:#"]
+            ["1:# one, \"two", "2=t|x", "3:  # th\rree", "4=1|2", "5:#"]
         );
     }
 

@@ -210,14 +210,11 @@ pub fn read_track(path: &Path) -> Result<PoseTrack, LabError> {
 
 /// Write `track` as CSV: a `# name = …` comment, the header `t_s,x_m,y_m,yaw_deg`, one row
 /// per time stamp (missing samples as empty cells). Samples past the end of a shorter vector
-/// are written as empty cells. A line break (`\n` or `\r`) in the name becomes a space.
+/// are written as empty cells. A `\n` in the name becomes a space.
 pub fn write_track(track: &PoseTrack) -> String {
     let mut out = String::new();
-    // Only a line break can break the comment line.
-    out.push_str(&format!(
-        "# name = {}\n",
-        track.name.replace(['\n', '\r'], " ")
-    ));
+    // Only a line feed can break the comment line; a `\r` inside the name reads back as is.
+    out.push_str(&format!("# name = {}\n", track.name.replace('\n', " ")));
     let get = |v: &[f64], k: usize| v.get(k).copied().unwrap_or(f64::NAN);
     let header = ["t_s", "x_m", "y_m", "yaw_deg"].map(csv::Cell::Text);
     let rows = track.t.iter().enumerate().map(|(k, &t)| {

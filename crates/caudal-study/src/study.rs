@@ -562,7 +562,12 @@ pub fn read_results(path: &Path, header: &[String]) -> Result<Vec<Row>, StudyErr
         path: path.to_path_buf(),
         source,
     };
-    let name = path.display().to_string();
+    let malformed = |reason: String| {
+        StudyError::Io(caudal_io::IoError::Format {
+            path: path.to_path_buf(),
+            reason,
+        })
+    };
     let bytes = std::fs::read(path).map_err(read)?;
     let text = match std::str::from_utf8(&bytes) {
         Ok(t) => t,
@@ -570,12 +575,7 @@ pub fn read_results(path: &Path, header: &[String]) -> Result<Vec<Row>, StudyErr
         Err(e) if e.error_len().is_none() => {
             std::str::from_utf8(&bytes[..e.valid_up_to()]).unwrap_or_default()
         }
-        Err(e) => {
-            return Err(bad(
-                &name,
-                format!("a UTF-8 results file (byte {})", e.valid_up_to()),
-            ))
-        }
+        Err(e) => return Err(malformed(format!("not UTF-8 (byte {})", e.valid_up_to()))),
     };
     let mut end = 0;
     let mut rows = Vec::new();
@@ -587,7 +587,7 @@ pub fn read_results(path: &Path, header: &[String]) -> Result<Vec<Row>, StudyErr
             Ok(_) => break,
             // An open quote runs to the end of the file: the row was cut inside its error.
             Err(e) if e.kind == CsvSyntaxKind::UnclosedQuote => break,
-            Err(e) => return Err(bad(&name, format!("a readable results file ({e})"))),
+            Err(e) => return Err(malformed(e.to_string())),
         };
         end = rec.span().end;
         if !header_seen {
