@@ -29,11 +29,16 @@ where
     let name = path
         .file_name()
         .map_or_else(|| "out".into(), |n| n.to_string_lossy());
-    let tmp = tempfile::Builder::new()
-        .prefix(&format!(".{name}."))
-        .suffix(".tmp")
-        .tempfile_in(dir)
-        .map_err(write_err(path))?;
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(&format!(".{name}.")).suffix(".tmp");
+    // tempfile creates its files readable by the owner only; an output file gets the usual
+    // mode (0o666 less the umask), as a plain `File::create` would give it.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt as _;
+        builder.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    let tmp = builder.tempfile_in(dir).map_err(write_err(path))?;
     // The temporary path removes its file when dropped, i.e. on every error below.
     let (file, tmp_path) = tmp.into_parts();
     let mut w = BufWriter::new(file);

@@ -391,3 +391,18 @@ fn concurrent_atomic_writes_do_not_share_a_temporary_file() {
     assert!(v.iter().all(|x| *x == v[0]), "rows of two writers mixed");
     assert_eq!(files_in(&d), ["same.csv"], "temporary file left behind");
 }
+
+/// Regression: files written through `tempfile` were readable by their owner only (its
+/// temporary files are created 0o600); an output file gets the mode `File::create` gives.
+#[cfg(unix)]
+#[test]
+fn written_files_have_the_usual_mode() {
+    use std::os::unix::fs::PermissionsExt as _;
+    let d = dir("mode");
+    let plain = d.join("plain.txt");
+    std::fs::write(&plain, "x").expect("plain");
+    let path = d.join("t.csv");
+    write_csv(&path, &Table::new().with("a", vec![1.0])).expect("write");
+    let mode = |p: &Path| std::fs::metadata(p).expect("meta").permissions().mode() & 0o777;
+    assert_eq!(mode(&path), mode(&plain));
+}
