@@ -30,7 +30,8 @@ where
         .file_name()
         .map_or_else(|| "out".into(), |n| n.to_string_lossy());
     let mut builder = tempfile::Builder::new();
-    builder.prefix(&format!(".{name}.")).suffix(".tmp");
+    let prefix = format!(".{name}.");
+    builder.prefix(&prefix).suffix(".tmp");
     // tempfile creates its files readable by the owner only; an output file gets the usual
     // mode (0o666 less the umask), as a plain `File::create` would give it.
     #[cfg(unix)]
