@@ -107,6 +107,18 @@ pub struct MetricInputs {
 /// of the run's start and end (the cycle-averaged path needs half a period on either side).
 pub const MIN_PERIODS: f64 = 3.5;
 
+/// Gait periods a clamped (rig) run needs for a summary: two whole cycles of thrust.
+pub const MIN_PERIODS_CLAMPED: f64 = 2.0;
+
+/// The periods a run needs for a summary: [`MIN_PERIODS_CLAMPED`] on the rig, else [`MIN_PERIODS`].
+pub fn min_periods(clamped: bool) -> f64 {
+    if clamped {
+        MIN_PERIODS_CLAMPED
+    } else {
+        MIN_PERIODS
+    }
+}
+
 /// Compute the summary; `None` when a swimming run holds fewer than 2 beat cycles that lie
 /// half a period clear of its start and end (it needs [`MIN_PERIODS`]), or a clamped run fewer
 /// than 2 whole cycles.
@@ -157,8 +169,8 @@ pub fn summarize(tr: &Trajectory, inp: &MetricInputs) -> Option<Summary> {
         Some(t) => (t.steady, t.cycles, t.window_s),
         None => (swim.steady, swim.cycles, swim.window_s),
     };
-    // CoT only for a speed significantly above zero (the estimator's rule).
-    let moving = !inp.clamped && speed > 2.0 * swim.speed_m_s.uncertainty && speed > 1e-9;
+    // CoT only for a forward (positive) speed: a robot carried backwards has no cost of transport.
+    let moving = !inp.clamped && speed > 0.0;
     let cot_of = |p: f64, g: f64| moving.then(|| p / (inp.mass * g * speed));
     let (p_mech, p_elec) = (mech.value.value, elec.value.value);
     Some(Summary {

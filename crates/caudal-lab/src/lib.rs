@@ -15,15 +15,23 @@
 //! - [`analysis`]: filtered velocity, steady window, cycles, yaw rate, turning radius, fin-tip
 //!   amplitude, thrust, power, both CoT forms and stride length, with uncertainties.
 //!
+//! The importers need the cargo feature `files` (on by default); without it the crate is the
+//! estimator alone, which is how caudal-core uses it.
+//!
 //! A malformed file is refused with a [`LabError`] naming the file, line and column at fault.
 
 pub mod analysis;
 pub mod data;
+#[cfg(feature = "files")]
 pub mod detect;
 pub mod error;
+#[cfg(feature = "files")]
 pub mod loadcell;
+#[cfg(feature = "files")]
 pub mod motive;
+#[cfg(feature = "files")]
 pub mod power;
+#[cfg(feature = "files")]
 pub mod track;
 
 pub use data::{

@@ -94,10 +94,12 @@ fn run_model(m: RobotModel, case: &Case, head_half_length: f64) -> Result<CaseOu
         opt.samples_per_cycle = s;
     }
     let period = 1.0 / case.gait.frequency_hz;
-    if opt.duration < caudal_core::metrics::MIN_PERIODS * period {
+    let periods = caudal_core::metrics::min_periods(case.thrust_test);
+    if opt.duration < periods * period {
         return Err(StudyError::TooShort {
             duration: opt.duration,
             period,
+            periods,
         });
     }
     let inputs = MetricInputs {
@@ -118,6 +120,7 @@ fn run_model(m: RobotModel, case: &Case, head_half_length: f64) -> Result<CaseOu
     let summary = summarize(&trajectory, &inputs).ok_or(StudyError::TooShort {
         duration: opt.duration,
         period,
+        periods,
     })?;
     Ok(CaseOutput {
         summary,

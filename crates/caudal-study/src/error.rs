@@ -96,12 +96,14 @@ pub enum StudyError {
         source: Box<StudyError>,
     },
     /// The run was too short for any metric.
-    #[error("duration_s = {duration} is out of range: metrics need at least {periods} beat periods (duration_s ≥ {min} s at this frequency)", periods = caudal_core::metrics::MIN_PERIODS, min = caudal_core::metrics::MIN_PERIODS * period)]
+    #[error("duration_s = {duration} is out of range: metrics need at least {periods} beat periods (duration_s ≥ {min} s at this frequency)", min = periods * period)]
     TooShort {
         /// Duration, s.
         duration: f64,
         /// Period, s.
         period: f64,
+        /// Beat periods the run needs.
+        periods: f64,
     },
 }
 

@@ -12,7 +12,7 @@ fn validation_sweep_is_identical_on_one_and_two_threads() {
     let grid = Grid {
         amplitude_deg: vec![30.0],
         phase_lag_deg: vec![30.0, 90.0],
-        duration_s: 3.0,
+        duration_s: 3.5,
     };
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
