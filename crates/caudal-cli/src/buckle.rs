@@ -220,7 +220,7 @@ pub fn run(a: Args) -> Result<()> {
 
     let mut written = Vec::new();
     if let Some(dir) = &a.out {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        crate::prepare_out(dir)?;
         if let Some(c) = &case {
             written.extend(write_cycle(dir, c, a.points_per_stroke)?);
         }

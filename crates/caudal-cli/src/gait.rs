@@ -124,7 +124,7 @@ pub fn run(a: Args) -> Result<()> {
         "commanded": {"amplitude_deg": a.amplitude_deg, "phase_lag_deg": a.phase_lag_deg, "bias_deg": a.bias_deg},
     });
     if let Some(dir) = &a.out {
-        std::fs::create_dir_all(dir)?;
+        crate::prepare_out(dir)?;
         let mut t = Table::new();
         t.push("t_s", samples.iter().map(|s| s.t).collect());
         for j in 0..a.joints {

@@ -233,7 +233,7 @@ fn print_result(p: &Problem, fit: &Fit, wall: f64) {
 }
 
 fn write_outputs(dir: &Path, p: &Problem, fit: &Fit, result: &Value) -> Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    crate::prepare_out(dir)?;
     caudal_io::write_json_atomic(&dir.join("result.json"), result)?;
     let unit = match p.id.quantity.unit() {
         "m/s" => "m_s",

@@ -147,3 +147,19 @@ pub fn classify(e: caudal_study::StudyError) -> anyhow::Error {
         anyhow::Error::new(e)
     }
 }
+
+/// Make `--out`'s folder ready before any work: created if missing, and written to once (a
+/// probe file, removed again), so that an existing file, a missing permission or a read-only
+/// disk is refused at once as a bad input (exit 2) naming the folder, not after a long run.
+pub fn prepare_out(dir: &std::path::Path) -> Result<(), UserError> {
+    let bad = |why: String| UserError(format!("--out = {} is not usable: {why}", dir.display()));
+    if dir.exists() && !dir.is_dir() {
+        return Err(bad("it is a file, not a folder".into()));
+    }
+    std::fs::create_dir_all(dir).map_err(|e| bad(format!("cannot create the folder ({e})")))?;
+    tempfile::Builder::new()
+        .prefix(".caudal-probe")
+        .tempfile_in(dir)
+        .map_err(|e| bad(format!("cannot write into the folder ({e})")))?;
+    Ok(())
+}

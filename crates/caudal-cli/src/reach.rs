@@ -321,7 +321,7 @@ fn write_outputs(
     rows: &[Row],
     theta_deg: &[f64],
 ) -> Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    crate::prepare_out(dir)?;
     let mut written = Vec::new();
 
     let n = rows.len() * theta_deg.len();

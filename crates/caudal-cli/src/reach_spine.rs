@@ -140,7 +140,7 @@ pub fn run(
         }
     }
     if let Some(dir) = out {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        crate::prepare_out(dir)?;
         // One cycle of each reachable path with the servo angles of eq. (5.4): monostable
         // arcs at the smaller of 60° and their largest amplitude, bistable paths 5 % past the
         // snap angle.

@@ -20,19 +20,19 @@ pub struct Args {
     /// Robot file (TOML).
     robot: PathBuf,
     /// Joint amplitude A, degrees (default: the file's [gait]).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     amplitude_deg: Option<f64>,
     /// Beat frequency f, Hz.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     frequency_hz: Option<f64>,
     /// Phase lag ξ between neighbouring joints, degrees.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     phase_lag_deg: Option<f64>,
     /// Tail bias B held by the bias joint, degrees (non-zero: the robot turns).
     #[arg(long, allow_negative_numbers = true)]
     bias_deg: Option<f64>,
     /// Simulated time, s.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     duration_s: Option<f64>,
     /// Uniform water current along the robot's initial heading, m/s (negative: against it).
     #[arg(long, allow_negative_numbers = true)]
@@ -50,14 +50,17 @@ pub struct Args {
     #[arg(long, value_parser = ["monostable", "bistable"])]
     mode: Option<String>,
     /// Bistable fish: γ of the monostable arc, m.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     gamma_m: Option<f64>,
     /// Bistable fish: precompression ΔL of the bistable path, m.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     delta_l_m: Option<f64>,
     /// Relative tolerance of the integrator.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     rtol: Option<f64>,
+    /// Absolute tolerance of the integrator (default: the file's `simulation.atol`).
+    #[arg(long, allow_negative_numbers = true)]
+    atol: Option<f64>,
     /// Samples recorded per beat period.
     #[arg(long)]
     samples_per_cycle: Option<usize>,
@@ -91,6 +94,34 @@ pub fn run(a: Args) -> Result<()> {
             a.robot.display(),
             gait.kind
         ))
+        .into());
+    }
+    // Flags that would be ignored are refused (issue 13, item 8).
+    let final_kind = match a.mode.as_deref() {
+        Some("bistable") => GaitKind::Bistable,
+        Some(_) => GaitKind::Monostable,
+        None => gait.kind,
+    };
+    if final_kind == GaitKind::Monostable && a.delta_l_m.is_some() {
+        return Err(UserError(
+            "--delta-l-m sets the bistable path's precompression: it does not apply to the monostable mode (use --mode bistable, or drop it)".into(),
+        )
+        .into());
+    }
+    if final_kind == GaitKind::Bistable && a.gamma_m.is_some() {
+        return Err(UserError(
+            "--gamma-m sets the monostable arc: it does not apply to the bistable mode (use --mode monostable, or drop it)".into(),
+        )
+        .into());
+    }
+    let final_wave = match a.gait.as_deref() {
+        Some(g) => g == "wave",
+        None => gait.kind == GaitKind::Wave,
+    };
+    if final_wave && a.phase_lag_deg.is_some() {
+        return Err(UserError(
+            "--phase-lag-deg is the CPG's phase lag: the wave gait (eqs. 2.1–2.3) takes its body wave from the robot file, so it does not apply (use --gait cpg, or drop it)".into(),
+        )
         .into());
     }
     if let Some(m) = &a.mode {
@@ -128,7 +159,8 @@ pub fn run(a: Args) -> Result<()> {
     for (name, v, lo, hi) in [
         ("--duration-s", a.duration_s, 1e-3, 1e6),
         ("--current-m-s", a.current_m_s, -5.0, 5.0),
-        ("--rtol", a.rtol, 1e-12, 0.5),
+        ("--rtol", a.rtol, 1e-12, 0.1),
+        ("--atol", a.atol, 1e-15, 1.0),
     ] {
         if let Some(v) = v {
             if !(v.is_finite() && v >= lo && v <= hi) {
@@ -154,8 +186,12 @@ pub fn run(a: Args) -> Result<()> {
         joint_model: a.servo_model.then_some(JointModel::Servo),
         duration_s: a.duration_s,
         rtol: a.rtol,
+        atol: a.atol,
         samples_per_cycle: a.samples_per_cycle,
     };
+    if let Some(dir) = &a.out {
+        crate::prepare_out(dir)?;
+    }
     let t0 = Instant::now();
     let out = run_robot(&file, &case).map_err(classify)?;
     let wall = t0.elapsed().as_secs_f64();
@@ -332,7 +368,7 @@ pub fn table(out: &CaseOutput) -> Table {
 }
 
 fn write_outputs(dir: &Path, out: &CaseOutput, summary: &Value) -> Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    crate::prepare_out(dir)?;
     let t = table(out);
     caudal_io::write_csv(&dir.join("timeseries.csv"), &t)?;
     caudal_io::write_parquet(&dir.join("timeseries.parquet"), &t)?;

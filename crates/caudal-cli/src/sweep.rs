@@ -4,7 +4,7 @@
 use crate::{classify, UserError};
 use anyhow::Result;
 use caudal_study::optimize::optimize;
-use caudal_study::study::{sweep_shard, Study, METRICS};
+use caudal_study::study::{sweep_with, Study, SweepOptions, DEFAULT_MAX_CASES, METRICS};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{json, Map, Value};
 use std::path::PathBuf;
@@ -14,9 +14,16 @@ use std::path::PathBuf;
 pub struct SweepArgs {
     /// Study file (TOML).
     study: PathBuf,
-    /// Folder for results.csv and results.parquet; an existing results.csv is resumed.
+    /// Folder for results.csv and results.parquet; an existing results.csv of the same study
+    /// is resumed, one of another study refused (see --fresh).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Remove the results of another study in --out and start over.
+    #[arg(long)]
+    fresh: bool,
+    /// Refuse studies of more cases than this.
+    #[arg(long, default_value_t = DEFAULT_MAX_CASES)]
+    max_cases: usize,
     /// Print the rows as a JSON list.
     #[arg(long)]
     json: bool,
@@ -78,8 +85,17 @@ pub fn run_sweep(a: SweepArgs) -> Result<()> {
         pb.set_length(n as u64);
         pb.set_position(done as u64);
     };
-    let rows = sweep_shard(&study, a.out.as_deref(), shard, &progress).map_err(classify)?;
+    let opts = SweepOptions {
+        shard,
+        max_cases: a.max_cases,
+        fresh: a.fresh,
+    };
+    let report = sweep_with(&study, a.out.as_deref(), &opts, &progress).map_err(classify)?;
     pb.finish_and_clear();
+    for note in &report.notes {
+        eprintln!("note: {note}");
+    }
+    let rows = report.rows;
     let failed = rows.iter().filter(|r| r.error.is_some()).count();
     if a.json {
         let list: Vec<Value> = rows

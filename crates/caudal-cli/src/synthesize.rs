@@ -320,6 +320,7 @@ pub fn run(args: Args) -> Result<()> {
         joint_model: None,
         duration_s: duration,
         rtol: None,
+        atol: None,
         samples_per_cycle: None,
     };
     let mut run = pool::synthesize_run(&robot, &case, &opts).map_err(user)?;

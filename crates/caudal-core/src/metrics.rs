@@ -25,7 +25,8 @@ pub use caudal_lab::Estimate;
 /// Summary of one run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Summary {
-    /// Mean swimming speed over the window, m/s.
+    /// Mean swimming speed over the window along the heading, m/s: negative when the robot goes
+    /// backwards (module docs).
     pub speed: f64,
     /// Mean actuator power (eq. 3.26), W.
     pub mean_power: f64,
@@ -291,8 +292,8 @@ impl Summary {
             self.cot_specific.into(),
             self.cot_electrical.into(),
             self.cot_electrical_specific.into(),
-            Number(self.stride_length),
-            Number(self.stride_length_bl),
+            self.forward().then_some(self.stride_length).into(),
+            self.forward().then_some(self.stride_length_bl).into(),
             Number(self.yaw_rate.to_degrees()),
             self.turning_radius.into(),
             self.turning_radius.map(|r| r / self.body_length).into(),
@@ -310,6 +311,24 @@ impl Summary {
             *o = (k, v);
         }
         out
+    }
+
+    /// Whether the robot moves forward (a positive `speed`): only then do CoT and stride mean
+    /// anything.
+    pub fn forward(&self) -> bool {
+        self.speed > 0.0
+    }
+
+    /// What may make a figure of this summary misleading, in words (empty: nothing known).
+    pub fn warnings(&self) -> Vec<String> {
+        let mut w = Vec::new();
+        if self.thrust.is_none() && !self.forward() {
+            w.push(format!(
+                "speed_m_s = {:.4} m/s is not positive (the robot goes backwards or stands): cot and stride are null",
+                self.speed
+            ));
+        }
+        w
     }
 
     /// The figures a pool measurement of this run reports, keyed as a measured run

@@ -285,6 +285,40 @@ pub(crate) mod csv {
         parse_finite(s, line_no, column)
     }
 
+    /// Largest |time stamp|, s: 10⁶ s (11.6 days) — no take or log runs longer.
+    pub(crate) const MAX_TIME_S: f64 = 1e6;
+    /// Largest |position|, m: 1 km, far beyond any pool or motion-capture volume.
+    pub(crate) const MAX_POSITION_M: f64 = 1e3;
+    /// Largest |force|, N: 10 kN, a hundred times any load cell of a robot fish.
+    pub(crate) const MAX_FORCE_N: f64 = 1e4;
+    /// Largest |voltage|, V, and |current|, A, of a servo supply log.
+    pub(crate) const MAX_VOLTAGE_V: f64 = 1e3;
+    /// Largest |current|, A.
+    pub(crate) const MAX_CURRENT_A: f64 = 1e3;
+
+    /// `v` (already in SI units) if it is missing (NaN) or within `±limit`; otherwise refused
+    /// naming the line, the column and the physical range (docs/experiments.md).
+    pub(crate) fn physical(
+        v: f64,
+        limit: f64,
+        line_no: usize,
+        column: usize,
+        what: &str,
+        unit: &str,
+    ) -> Result<f64, LabError> {
+        if v.is_nan() || v.abs() <= limit {
+            Ok(v)
+        } else {
+            Err(LabError::format(
+                line_no,
+                column,
+                format!(
+                    "{what} {v:.4e} {unit} is outside its physical range (|{what}| ≤ {limit:e} {unit}; docs/experiments.md)"
+                ),
+            ))
+        }
+    }
+
     /// A cell that must hold a finite number (no gap allowed: time stamps, settings).
     pub(crate) fn required_number(
         cell: &str,

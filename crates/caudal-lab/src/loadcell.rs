@@ -110,6 +110,7 @@ pub fn parse_loadcell(text: &str, lever_ratio: Option<f64>) -> Result<ForceLog, 
         )?;
         let cell = |c: usize| fields.get(c).copied().unwrap_or("");
         let t = csv::required_number(cell(tc), line_no, tc + 1, "the time")?;
+        let t = csv::physical(t, csv::MAX_TIME_S, line_no, tc + 1, "the time", "s")?;
         order.check(t, line_no, tc + 1)?;
         let f = csv::number(cell(fc), line_no, fc + 1)? * scale;
         if f.is_infinite() {
@@ -119,6 +120,7 @@ pub fn parse_loadcell(text: &str, lever_ratio: Option<f64>) -> Result<ForceLog, 
                 "the force is out of range once converted to newtons",
             ));
         }
+        let f = csv::physical(f, csv::MAX_FORCE_N, line_no, fc + 1, "the force", "N")?;
         log.t.push(t);
         log.force_n.push(f);
     }

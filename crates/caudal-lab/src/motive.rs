@@ -439,11 +439,28 @@ pub fn parse_motive_with(text: &str, up_axis: Option<UpAxis>) -> Result<MotionTa
         csv::check_width(&fields, width, line_no, &what)?;
         csv::required_number(fields[0], line_no, 1, "the frame number")?;
         let t = csv::required_number(fields[1], line_no, 2, "the time")?;
+        let t = csv::physical(t, csv::MAX_TIME_S, line_no, 2, "the time", "s")?;
         order.check(t, line_no, 2)?;
         for &c in &layout.numeric {
             cells[c] = csv::number(fields[c], line_no, c + 1)?;
         }
         times.push(t);
+        for c in layout
+            .bodies
+            .iter()
+            .flat_map(|b| b.pos)
+            .chain(layout.markers.iter().flat_map(|m| m.pos))
+            .flatten()
+        {
+            csv::physical(
+                cells[c] / scale,
+                csv::MAX_POSITION_M,
+                line_no,
+                c + 1,
+                "a position",
+                "m",
+            )?;
+        }
         for (b, track) in layout.bodies.iter().zip(take.bodies.iter_mut()) {
             let [px, py, pz] = b.pos.map(|c| c.map_or(f64::NAN, |c| cells[c]));
             let p = [px, py, pz];

@@ -234,6 +234,7 @@ pub fn parse_power(text: &str) -> Result<PowerLog, LabError> {
         )?;
         let cell = |c: usize| fields.get(c).copied().unwrap_or("");
         let t = csv::required_number(cell(h.time), line_no, h.time + 1, "the time")?;
+        let t = csv::physical(t, csv::MAX_TIME_S, line_no, h.time + 1, "the time", "s")?;
         order.check(t, line_no, h.time + 1)?;
         row.clear();
         for (c, f) in fields.iter().enumerate().take(h.width) {
@@ -245,8 +246,24 @@ pub fn parse_power(text: &str) -> Result<PowerLog, LabError> {
         }
         log.t.push(t);
         for (ch, (_, v, i)) in log.motors.iter_mut().zip(&h.motors) {
-            ch.voltage_v.push(row.get(*v).copied().unwrap_or(f64::NAN));
-            ch.current_a.push(row.get(*i).copied().unwrap_or(f64::NAN));
+            let volts = row.get(*v).copied().unwrap_or(f64::NAN);
+            let amps = row.get(*i).copied().unwrap_or(f64::NAN);
+            ch.voltage_v.push(csv::physical(
+                volts,
+                csv::MAX_VOLTAGE_V,
+                line_no,
+                v + 1,
+                "the voltage",
+                "V",
+            )?);
+            ch.current_a.push(csv::physical(
+                amps,
+                csv::MAX_CURRENT_A,
+                line_no,
+                i + 1,
+                "the current",
+                "A",
+            )?);
         }
     }
     if header.is_none() {

@@ -114,7 +114,11 @@ pub fn parse_track(text: &str) -> Result<PoseTrack, LabError> {
         for (k, (&c, v)) in cols.iter().zip(values.iter_mut()).enumerate() {
             let cell = fields.get(c).copied().unwrap_or("");
             *v = if k == 0 {
-                csv::required_number(cell, line_no, c + 1, "the time")?
+                let t = csv::required_number(cell, line_no, c + 1, "the time")?;
+                csv::physical(t, csv::MAX_TIME_S, line_no, c + 1, "the time", "s")?
+            } else if k < 3 {
+                let x = csv::number(cell, line_no, c + 1)? / scale[k];
+                csv::physical(x, csv::MAX_POSITION_M, line_no, c + 1, "a position", "m")?
             } else {
                 csv::number(cell, line_no, c + 1)? / scale[k]
             };

@@ -253,7 +253,7 @@ fn default_kd() -> f64 {
 }
 
 /// How joints follow commands.
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, Default)]
+#[derive(Clone, Copy, Debug, Deserialize, serde::Serialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum JointModel {
     /// Ideal position control: joint angles equal the commands.

@@ -22,6 +22,8 @@ pub struct Case {
     pub duration_s: Option<f64>,
     /// Relative tolerance (None: the file's).
     pub rtol: Option<f64>,
+    /// Absolute tolerance (None: the file's); not changed by `rtol`.
+    pub atol: Option<f64>,
     /// Samples per period (None: the file's).
     pub samples_per_cycle: Option<usize>,
 }
@@ -36,6 +38,7 @@ impl Case {
             joint_model: None,
             duration_s: None,
             rtol: None,
+            atol: None,
             samples_per_cycle: None,
         }
     }
@@ -48,7 +51,7 @@ pub struct CaseOutput {
     pub summary: Summary,
     /// Sampled trajectory.
     pub trajectory: Trajectory,
-    /// Warnings from building the model.
+    /// Warnings from building the model and from its summary ([`caudal_core::Summary::warnings`]).
     pub warnings: Vec<String>,
     /// Robot mass, kg.
     pub mass: f64,
@@ -88,7 +91,9 @@ fn run_model(m: RobotModel, case: &Case, head_half_length: f64) -> Result<CaseOu
     }
     if let Some(r) = case.rtol {
         opt.rtol = r;
-        opt.atol = opt.atol.min(r * 1e-2);
+    }
+    if let Some(a) = case.atol {
+        opt.atol = a;
     }
     if let Some(s) = case.samples_per_cycle {
         opt.samples_per_cycle = s;
@@ -122,10 +127,19 @@ fn run_model(m: RobotModel, case: &Case, head_half_length: f64) -> Result<CaseOu
         period,
         periods,
     })?;
+    let mut warnings = m.warnings;
+    warnings.extend(summary.warnings());
+    if trajectory.dropped > 0 {
+        warnings.push(format!(
+            "a long run: to bound memory only its last {:.1} s ({} samples) are kept, in the time series and for the summary",
+            trajectory.t.last().copied().unwrap_or(0.0) - trajectory.t.first().copied().unwrap_or(0.0),
+            trajectory.t.len()
+        ));
+    }
     Ok(CaseOutput {
         summary,
         trajectory,
-        warnings: m.warnings,
+        warnings,
         mass: m.mass,
         body_length: m.body_length,
         body_names,

@@ -70,6 +70,30 @@ pub enum StudyError {
         /// The results file.
         path: PathBuf,
     },
+    /// An output folder holds the results of another study.
+    #[error("{}: holds the results of another study ({changes}); use another --out, or --fresh to remove them and start over", dir.display())]
+    OtherStudy {
+        /// The folder.
+        dir: PathBuf,
+        /// What changed, in words.
+        changes: String,
+    },
+    /// Another sweep is writing the output folder.
+    #[error("{}: another sweep is writing this folder{}; wait for it, or use another --out", dir.display(), pid.map_or(String::new(), |p| format!(" (process {p})")))]
+    Busy {
+        /// The folder.
+        dir: PathBuf,
+        /// The holder's process id, when it has written it.
+        pid: Option<u32>,
+    },
+    /// A study of more cases than the limit.
+    #[error("the study has {cases:.4e} cases, more than the limit of {limit} (--max-cases raises it)")]
+    TooManyCases {
+        /// The number of cases (a float: it may exceed any integer type).
+        cases: f64,
+        /// The limit.
+        limit: usize,
+    },
     /// The file layer (CSV, Parquet) failed.
     #[error(transparent)]
     Io(#[from] IoError),

@@ -47,6 +47,16 @@ pub enum ExperimentError {
     /// The simulation failed.
     #[error(transparent)]
     Study(#[from] StudyError),
+    /// A `run.toml` names a file outside its run folder.
+    #[error("{}: {key} = {} is out of range: a file inside the run folder {}", run_toml.display(), path.display(), run_toml.parent().unwrap_or(Path::new(".")).display())]
+    OutsideRun {
+        /// The run.toml.
+        run_toml: PathBuf,
+        /// The key, e.g. `files.power`.
+        key: String,
+        /// The path it gives (resolved against the run folder).
+        path: PathBuf,
+    },
     /// A folder could not be listed.
     #[error("cannot list {}: {source}", path.display())]
     List {
@@ -199,10 +209,26 @@ fn walk(
     if run_toml.is_file() {
         let c = RunConditions::load(&run_toml)?;
         let lr = lever_ratio.or(c.lever_ratio);
-        let files: Vec<PathBuf> = std::iter::once(c.files.take.clone())
-            .chain(c.files.loadcell.clone())
-            .chain(c.files.power.clone())
-            .collect();
+        let named = std::iter::once(("take", Some(&c.files.take)))
+            .chain([
+                ("loadcell", c.files.loadcell.as_ref()),
+                ("power", c.files.power.as_ref()),
+            ])
+            .filter_map(|(k, p)| Some((k, p?)));
+        let inside = dir.canonicalize().unwrap_or_else(|_| dir.to_path_buf());
+        let mut files = Vec::new();
+        for (key, f) in named {
+            // A run names its own files: a path leaving the run folder is refused unread.
+            let at = f.canonicalize().unwrap_or_else(|_| f.clone());
+            if !at.starts_with(&inside) {
+                return Err(ExperimentError::OutsideRun {
+                    run_toml,
+                    key: format!("files.{key}"),
+                    path: f.clone(),
+                });
+            }
+            files.push(f.clone());
+        }
         let mut run = empty_run(label, Some(c));
         for f in &files {
             add_file(&mut run, f, lr)?;

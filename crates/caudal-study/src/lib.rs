@@ -9,6 +9,7 @@ pub mod bistable_fish;
 pub mod case;
 pub mod error;
 pub mod experiment;
+pub mod folder;
 pub mod identify;
 pub mod modulation;
 pub mod optimize;

@@ -126,6 +126,43 @@ fn default_iters() -> u64 {
     60
 }
 
+/// Most values one parameter may take.
+pub const MAX_VALUES: usize = 1_000_000;
+
+/// Most cases a sweep runs unless told otherwise ([`SweepOptions::max_cases`]): 10⁶, about a
+/// day of 20-s tadpole cases on two cores, and 10⁶ rows of results.
+pub const DEFAULT_MAX_CASES: usize = 1_000_000;
+
+/// How a sweep runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SweepOptions {
+    /// Run only the cases `k` with `k mod N = K` for `(K, N)`.
+    pub shard: (usize, usize),
+    /// Refuse a study of more cases than this (counted before anything is allocated).
+    pub max_cases: usize,
+    /// Remove the results of another study found in the output folder instead of refusing.
+    pub fresh: bool,
+}
+
+impl Default for SweepOptions {
+    fn default() -> Self {
+        Self {
+            shard: (0, 1),
+            max_cases: DEFAULT_MAX_CASES,
+            fresh: false,
+        }
+    }
+}
+
+/// A finished sweep: its rows (sorted by case) and what it found and repaired on the way.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SweepReport {
+    /// All rows of the shard, sorted by case.
+    pub rows: Vec<Row>,
+    /// Notes for the user (e.g. duplicated rows removed on resume).
+    pub notes: Vec<String>,
+}
+
 /// A loaded study.
 #[derive(Clone, Debug)]
 pub struct Study {
@@ -133,7 +170,7 @@ pub struct Study {
     pub spec: StudySpec,
     /// Path of the robot file.
     pub robot_path: PathBuf,
-    robot: toml::Table,
+    pub(crate) robot: toml::Table,
     /// Parameter names and their values.
     pub params: Vec<(String, Vec<f64>)>,
     /// The study file's folder.
@@ -250,19 +287,45 @@ impl Study {
         for (i, p) in spec.parameter.iter().enumerate() {
             let field = format!("parameter[{i}] ({})", p.name);
             let values = match (&p.values, &p.range) {
-                (Some(v), None) if !v.is_empty() => v.clone(),
-                (None, Some([a, b, s])) => {
-                    if !(s.is_finite() && *s > 0.0 && b >= a) {
-                        return Err(bad(
-                            &field,
-                            "range = [start, stop, step] with step > 0 and stop ≥ start",
+                (Some(v), None) if !v.is_empty() => {
+                    if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+                        return Err(StudyError::field(
+                            format!("parameter[{i}].values ({})", p.name),
+                            x,
+                            "finite numbers",
                         ));
                     }
-                    let n = ((b - a) / s + 1e-9).floor() as usize + 1;
-                    if n > 1_000_000 {
-                        return Err(bad(&field, "at most 1,000,000 values"));
+                    v.clone()
+                }
+                (None, Some(r @ [a, b, s])) => {
+                    let field = format!("parameter[{i}].range ({})", p.name);
+                    let shown = format!("[{a}, {b}, {s}]");
+                    if !r.iter().all(|x| x.is_finite()) || !(*s > 0.0 && b >= a) {
+                        return Err(StudyError::field(
+                            field,
+                            shown,
+                            "[start, stop, step] of finite numbers with step > 0 and stop ≥ start",
+                        ));
                     }
-                    (0..n).map(|k| a + k as f64 * s).collect()
+                    // Counted before anything is allocated.
+                    let n = ((b - a) / s + 1e-9).floor() + 1.0;
+                    if n > MAX_VALUES as f64 {
+                        return Err(StudyError::field(
+                            field,
+                            shown,
+                            format!("at most {MAX_VALUES} values (this range has {n:.3e})"),
+                        ));
+                    }
+                    let vals: Vec<f64> = (0..n as usize).map(|k| a + k as f64 * s).collect();
+                    // A step below the resolution of the numbers gives repeated values.
+                    if vals.windows(2).any(|w| w[1] <= w[0]) {
+                        return Err(StudyError::field(
+                            field,
+                            shown,
+                            "a step the numbers can resolve (each value larger than the last)",
+                        ));
+                    }
+                    vals
                 }
                 _ => {
                     return Err(bad(
@@ -301,9 +364,12 @@ impl Study {
         Ok(s)
     }
 
-    /// Number of cases.
+    /// Number of cases (saturating at `usize::MAX`).
     pub fn n_cases(&self) -> usize {
-        self.params.iter().map(|(_, v)| v.len()).product()
+        self.params
+            .iter()
+            .try_fold(1usize, |n, (_, v)| n.checked_mul(v.len()))
+            .unwrap_or(usize::MAX)
     }
 
     /// Parameter values of case `k` (row-major, first parameter slowest).
@@ -613,48 +679,86 @@ pub fn read_results(path: &Path, header: &[String]) -> Result<Vec<Row>, StudyErr
 
 /// Run the study's cases; with `out`, append each finished row to `out/results.csv` as it
 /// finishes, skip cases already there (resume), and write `out/results.parquet` at the end.
-/// Returns all rows sorted by case.
+/// Returns all rows sorted by case. [`sweep_with`] with the default [`SweepOptions`].
 pub fn sweep(
     study: &Study,
     out: Option<&Path>,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Vec<Row>, StudyError> {
-    sweep_shard(study, out, (0, 1), progress)
+    sweep_with(study, out, &SweepOptions::default(), progress).map(|r| r.rows)
 }
 
-/// [`sweep`] restricted to the cases `k` with `k mod N = K` for `shard = (K, N)`: shards run
-/// anywhere (other machines, a cluster's job array) and their `results.csv` rows, which carry
-/// their case index, concatenate into the whole study.
+/// [`sweep_with`] restricted to the cases `k` with `k mod N = K` for `shard = (K, N)`.
 pub fn sweep_shard(
     study: &Study,
     out: Option<&Path>,
     shard: (usize, usize),
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Vec<Row>, StudyError> {
-    let (k_shard, n_shard) = shard;
+    let opts = SweepOptions {
+        shard,
+        ..SweepOptions::default()
+    };
+    sweep_with(study, out, &opts, progress).map(|r| r.rows)
+}
+
+/// Run a study. The cases are counted first and a study of more than `opts.max_cases` is
+/// refused before anything is allocated. With `out`, the folder is locked for this sweep
+/// (a second sweep on it fails at once, [`StudyError::Busy`]), must hold this study's results
+/// or none ([`crate::folder`]: `study.json`; [`StudyError::OtherStudy`] unless `opts.fresh`),
+/// and is resumed: cases already in `results.csv` are skipped, duplicated rows are removed
+/// (and said so in the report's notes), each finished row is appended as it finishes, and
+/// `results.parquet` is written at the end. Shards (`opts.shard = (K, N)`: the cases
+/// `k mod N = K`) run anywhere, and their rows, which carry their case index, concatenate.
+pub fn sweep_with(
+    study: &Study,
+    out: Option<&Path>,
+    opts: &SweepOptions,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<SweepReport, StudyError> {
+    let (k_shard, n_shard) = opts.shard;
     if n_shard == 0 || k_shard >= n_shard {
-        return Err(bad(
+        return Err(StudyError::field(
             "--shard",
-            format!("K/N with 0 ≤ K < N (got {k_shard}/{n_shard})"),
+            format!("{k_shard}/{n_shard}"),
+            "K/N with 0 ≤ K < N",
         ));
     }
-    let header = study.header();
     let all = study.n_cases();
+    if all > opts.max_cases {
+        return Err(StudyError::TooManyCases {
+            cases: study.params.iter().map(|(_, v)| v.len() as f64).product(),
+            limit: opts.max_cases,
+        });
+    }
+    let header = study.header();
     let n = (0..all).filter(|k| k % n_shard == k_shard).count();
+    let mut notes = Vec::new();
     let mut done: Vec<Row> = Vec::new();
+    let mut lock = None;
     let writer = match out {
         Some(dir) => {
+            let held = crate::folder::FolderLock::take(dir)?;
+            crate::folder::claim(&held, study, opts.fresh)?;
+            lock = Some(held);
             let path = dir.join("results.csv");
             let ioe = |source| StudyError::Write {
                 path: path.clone(),
                 source,
             };
-            std::fs::create_dir_all(dir).map_err(|source| StudyError::Write {
-                path: dir.to_path_buf(),
-                source,
-            })?;
             if path.exists() {
                 done = read_results(&path, &header)?;
+                let before = done.len();
+                let mut seen = HashSet::new();
+                done.retain(|r| seen.insert(r.case));
+                if done.len() < before {
+                    rewrite_results(&path, &header, &done)?;
+                    notes.push(format!(
+                        "{}: removed {} duplicated case rows (kept the first of each case)",
+                        path.display(),
+                        before - done.len()
+                    ));
+                }
             }
             let f = std::fs::OpenOptions::new()
                 .create(true)
@@ -663,7 +767,7 @@ pub fn sweep_shard(
                 .map_err(ioe)?;
             let empty = f.metadata().map_err(ioe)?.len() == 0;
             let mut w = CsvWriter::new(f);
-            if done.is_empty() && empty {
+            if empty {
                 w.write_texts(header.iter().map(String::as_str))
                     .and_then(|()| w.flush())
                     .map_err(ioe)?;
@@ -673,10 +777,6 @@ pub fn sweep_shard(
         None => None,
     };
     let seen: HashSet<usize> = done.iter().map(|r| r.case).collect();
-    done.retain({
-        let mut s = HashSet::new();
-        move |r| s.insert(r.case)
-    });
     let todo: Vec<usize> = (0..all)
         .filter(|k| k % n_shard == k_shard && !seen.contains(k))
         .collect();
@@ -712,7 +812,27 @@ pub fn sweep_shard(
     if let Some(dir) = out {
         write_parquet(&dir.join("results.parquet"), study, &done)?;
     }
-    Ok(done)
+    drop(lock);
+    Ok(SweepReport { rows: done, notes })
+}
+
+/// Replace a results file by the header and `rows`, atomically.
+fn rewrite_results(path: &Path, header: &[String], rows: &[Row]) -> Result<(), StudyError> {
+    let err = |source| StudyError::Write {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut buf = Vec::new();
+    {
+        let mut w = CsvWriter::new(&mut buf);
+        w.write_texts(header.iter().map(String::as_str))
+            .map_err(err)?;
+        for r in rows {
+            write_result_row(&mut w, r).map_err(err)?;
+        }
+    }
+    caudal_io::write_bytes_atomic(path, &buf)?;
+    Ok(())
 }
 
 /// Write rows as a numeric Parquet table (the `error` column is left out).

@@ -34,6 +34,7 @@ fn case(robot: &Robot, bias_deg: f64, duration_s: f64, thrust_test: bool) -> Cas
         joint_model: None,
         duration_s: Some(duration_s),
         rtol: None,
+        atol: None,
         samples_per_cycle: None,
     }
 }

@@ -32,7 +32,7 @@ pub mod method;
 pub mod observe;
 
 pub use method::{BogackiShampine, Method, MethodKind, Rosenbrock, StageSystem, Tolerance};
-pub use observe::{Flow, NoObserver, Observation, Observer, Recorder};
+pub use observe::{Flow, NoObserver, Observation, Observer, Recorder, RECORD_LIMIT};
 
 use crate::actuator::Servo;
 use crate::gait::Gait;
@@ -279,6 +279,9 @@ pub struct Trajectory {
     /// Body shapes over the last period(s): head mass centre, joints, fin tip.
     pub shapes: Vec<Shape>,
     /// Solver statistics.
+    /// Samples dropped from the start to bound memory ([`RECORD_LIMIT`]): the series begin
+    /// at sample `dropped` (time `t[0]`), not at 0.
+    pub dropped: usize,
     pub stats: SolverStats,
 }
 
@@ -299,6 +302,43 @@ struct System<G: Gait> {
     qdd: Vec<f64>,
     rhs_evals: usize,
     factorizations: usize,
+}
+
+impl<G: Gait> System<G> {
+    /// The velocities that make the start consistent with the gait's joint rates at `t`: the
+    /// prescribed joints start at their commanded rate, so the free coordinates (head, fin
+    /// springs) take the impulsive response that keeps the total (generalised) momentum at its
+    /// value before the start, `Δv = M⁻¹ (g(a = θ̇) − g(a = 0))` — the accelerations due to a
+    /// unit-time "acceleration" of the prescribed joints equal to their rate, all else equal.
+    /// Added to `v` in place; nothing changes when every commanded rate is zero.
+    fn consistent_start(&mut self, t: f64, y: &mut [f64]) -> Result<(), SimError> {
+        let nd = self.nd;
+        let ng = self.ng;
+        let (qv, rest) = y.split_at_mut(2 * nd);
+        let (q, v) = qv.split_at_mut(nd);
+        let gs = &rest[..ng];
+        let mut d = vec![0.0; ng];
+        self.gait.evaluate(t, gs, &mut self.cmd, &mut d);
+        if self.cmd.iter().all(|c| c.rate == 0.0) {
+            return Ok(());
+        }
+        let rates: Vec<f64> = self.cmd.iter().map(|c| c.rate).collect();
+        let mut response = [vec![0.0; nd], vec![0.0; nd]];
+        for (k, out) in response.iter_mut().enumerate() {
+            for (c, &r) in self.cmd.iter_mut().zip(&rates) {
+                c.rate = 0.0;
+                c.accel = if k == 0 { r } else { 0.0 };
+            }
+            self.dynamics.assemble(q, v, &self.cmd, false);
+            if !self.dynamics.accelerations(out) {
+                return Err(SimError::Singular { time: t });
+            }
+        }
+        for i in 0..nd {
+            v[i] += response[0][i] - response[1][i];
+        }
+        Ok(())
+    }
 }
 
 impl<G: Gait> StageSystem for System<G> {
@@ -676,6 +716,9 @@ impl<G: Gait> Simulator<G> {
         for e in &mut self.y[2 * nd + ng..] {
             *e = 0.0;
         }
+        // A gait that starts with the joints already moving: the free coordinates take the
+        // impulsive response, so the body has no net momentum (issue 13, item 6).
+        self.sys.consistent_start(0.0, &mut self.y)?;
         self.tol = Tolerance {
             atol: opt.atol,
             rtol: opt.rtol,
@@ -986,6 +1029,8 @@ impl<G: Gait> Simulator<G> {
     /// Run from the initial coordinates `q0` and velocities `v0` for `opt.duration`,
     /// recording every sample: [`Simulator::reset`], then [`Simulator::advance_with`] a
     /// [`Recorder`]. The last sample is the last grid point not after the duration.
+    /// At most [`RECORD_LIMIT`] samples are kept: a longer run keeps its latest ones
+    /// ([`Trajectory::dropped`] counts the others), so its memory is bounded.
     pub fn run(
         &mut self,
         q0: &[f64],
@@ -1013,9 +1058,10 @@ impl<G: Gait> Simulator<G> {
             period,
             opt.samples_per_cycle,
             self.sys.dynamics.model().bodies.len(),
-            n_out + 1,
+            (n_out + 1).min(RECORD_LIMIT),
             opt.duration - opt.shape_cycles * period - 1e-9,
-        );
+        )
+        .with_limit(RECORD_LIMIT);
         self.advance_with((n_out as f64) * dt_out, &mut rec)?;
         Ok(rec.finish(self.stats()))
     }

@@ -182,7 +182,14 @@ impl Observation<'_> {
 pub struct Recorder {
     traj: Trajectory,
     shapes_from: f64,
+    limit: usize,
 }
+
+/// Most samples a [`Recorder`] made by [`Simulator::run`](super::Simulator::run) keeps: 2¹⁸
+/// (about 100 MB for a tadpole, 6,500 beat cycles at 40 samples a cycle). A longer run keeps
+/// its latest samples (at least half the limit), which are what the summary's steady window
+/// needs, so memory stays bounded whatever the duration.
+pub const RECORD_LIMIT: usize = 1 << 18;
 
 impl Recorder {
     /// A recorder for a gait of `period` sampled `samples_per_cycle` times a period, for a
@@ -204,7 +211,39 @@ impl Recorder {
                 ..Default::default()
             },
             shapes_from,
+            limit: usize::MAX,
         }
+    }
+
+    /// Keep at most `limit` samples (at least 2): when full, the older half is dropped and
+    /// counted in [`Trajectory::dropped`].
+    pub fn with_limit(mut self, limit: usize) -> Self {
+        self.limit = limit.max(2);
+        self
+    }
+
+    fn drop_oldest(&mut self, n: usize) {
+        let tr = &mut self.traj;
+        for c in [
+            &mut tr.t,
+            &mut tr.x,
+            &mut tr.y,
+            &mut tr.yaw,
+            &mut tr.u,
+            &mut tr.v,
+            &mut tr.yaw_rate,
+            &mut tr.power,
+            &mut tr.electrical_power,
+            &mut tr.thrust,
+            &mut tr.tip_lateral,
+        ] {
+            c.drain(..n);
+        }
+        for c in tr.joint_angle.iter_mut().chain(tr.joint_torque.iter_mut()) {
+            c.drain(..n);
+        }
+        tr.quad.drain(..n);
+        tr.dropped += n;
     }
     /// The samples so far.
     pub fn trajectory(&self) -> &Trajectory {
@@ -250,6 +289,9 @@ impl Observer for Recorder {
                 t,
                 points: o.shape_points(),
             });
+        }
+        if self.traj.t.len() >= self.limit {
+            self.drop_oldest(self.limit / 2);
         }
         Flow::Continue
     }

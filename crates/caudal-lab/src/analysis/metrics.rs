@@ -94,7 +94,8 @@ pub struct VelocitySeries {
 impl Metrics {
     /// Fills the derived figures from the measured ones (module docs of [`crate::analysis`],
     /// "Derived"): `speed_bl_s` (with `body_length_m`), `stride_length_m`, and both CoT forms
-    /// (with `mass_kg`, and only for a speed above twice its uncertainty; a note otherwise).
+    /// (with `mass_kg`, and only for a speed above twice its uncertainty; a note otherwise); the
+    /// stride only for a positive speed.
     pub fn derive(&mut self, s: &AnalysisSettings) {
         derive(self, s);
     }
@@ -106,7 +107,14 @@ pub(super) fn derive(m: &mut Metrics, s: &AnalysisSettings) {
         m.speed_bl_s = Some(scaled(u, 1.0 / l));
     }
     if let (Some(u), Some(f)) = (m.speed_m_s, m.frequency_hz) {
-        m.stride_length_m = ratio(u, f, 1.0);
+        if u.value > 0.0 {
+            m.stride_length_m = ratio(u, f, 1.0);
+        } else {
+            m.notes.push(format!(
+                "speed {:.4} m/s is not positive (the robot goes backwards or stands): no stride_length_m",
+                u.value
+            ));
+        }
     }
     if let (Some(p), Some(u)) = (m.mean_power_w, m.speed_m_s) {
         match s.mass_kg {

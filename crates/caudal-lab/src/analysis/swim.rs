@@ -212,13 +212,23 @@ pub(super) fn swim_cycles(
                 let k1 = times.partition_point(|&x| x < t1);
                 pts.extend_from_slice(&times[k0..k1]);
                 pts.push(t1);
+                // Each step of the cycle-averaged path counts forward (+) or backward (−) by
+                // its projection on the cycle-averaged heading: a robot carried backwards has
+                // a negative speed.
                 let path: Option<f64> = pts
                     .iter()
-                    .map(|&tau| pbar(c, tau))
+                    .map(|&tau| Some((pbar(c, tau)?, c.psi.centred_mean(tau, period)?)))
                     .collect::<Option<Vec<_>>>()
                     .map(|p| {
                         p.windows(2)
-                            .map(|w| (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1))
+                            .map(|w| {
+                                let ((x0, y0), h0) = w[0];
+                                let ((x1, y1), h1) = w[1];
+                                let (dx, dy) = (x1 - x0, y1 - y0);
+                                let h = 0.5 * (h0 + h1);
+                                let along = dx * h.cos() + dy * h.sin();
+                                dx.hypot(dy).copysign(if along < 0.0 { -1.0 } else { 1.0 })
+                            })
                             .sum()
                     });
                 if let (Some(path), Some(w)) = (path, w) {
@@ -297,7 +307,7 @@ pub(super) fn swim_cycles(
         } else {
             let per_cycle: Vec<f64> = steady
                 .iter()
-                .filter_map(|c| Some(c.speed? / c.yaw_rate?.abs()))
+                .filter_map(|c| Some(c.speed?.abs() / c.yaw_rate?.abs()))
                 .collect();
             let kin = estimate(&per_cycle);
             let arc = w.value.abs() * (to - from);

@@ -408,6 +408,11 @@ impl Identification {
             joint_model: None,
             duration_s: Some(self.duration_s),
             rtol: self.rtol,
+            // An identification's rtol tightens atol with it (atol ≤ rtol/100), said here
+            // rather than done silently by every case.
+            atol: self
+                .rtol
+                .map(|r| (r * 1e-2).min(self.robot.simulation.atol)),
             samples_per_cycle: self.samples_per_cycle,
         }
     }

@@ -194,6 +194,7 @@ impl RunConditions {
             joint_model: None,
             duration_s: Some(self.duration_s),
             rtol: None,
+            atol: None,
             samples_per_cycle: None,
         }
     }
