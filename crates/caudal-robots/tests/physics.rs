@@ -37,7 +37,11 @@ fn built(file: &RobotFile, g: GaitSpec) -> RobotModel {
 fn run(
     m: RobotModel,
     opt: &SimOptions,
-) -> (Summary, Simulator<Box<dyn Gait>>, caudal_core::Trajectory) {
+) -> (
+    Option<Summary>,
+    Simulator<Box<dyn Gait>>,
+    caudal_core::Trajectory,
+) {
     let inp = MetricInputs {
         mass: m.mass,
         gravity: m.gravity,
@@ -46,7 +50,8 @@ fn run(
     };
     let mut sim = Simulator::new(m.dynamics, m.gait, m.actuators).expect("sim");
     let tr = sim.run(&m.q0, &m.v0, opt).expect("runs");
-    (summarize(&tr, &inp).expect("summary"), sim, tr)
+    // No summary for runs shorter than the estimator needs (the momentum tests use 2 s).
+    (summarize(&tr, &inp), sim, tr)
 }
 
 fn opts(duration: f64, rtol: f64) -> SimOptions {
@@ -155,7 +160,9 @@ fn vacuum_plucked_fin_conserves_energy_without_damping() {
 #[test]
 fn zero_amplitude_gives_zero_speed() {
     let f = robot(3);
-    let (s, _, _) = run(built(&f, gait(0.0, 2.0, 30.0, 0.0)), &opts(4.0, 1e-4));
+    let s = run(built(&f, gait(0.0, 2.0, 30.0, 0.0)), &opts(4.0, 1e-4))
+        .0
+        .expect("summary");
     assert!(s.speed.abs() < 1e-12, "speed {}", s.speed);
 }
 
@@ -163,6 +170,7 @@ fn zero_amplitude_gives_zero_speed() {
 fn zero_bias_swims_straight() {
     let f = robot(3);
     let (s, _, tr) = run(built(&f, gait(30.0, 2.0, 30.0, 0.0)), &opts(8.0, 1e-4));
+    let s = s.expect("summary");
     assert!(s.speed > 0.1);
     // The start-up beat may set a heading, after which the path is a straight line: the
     // heading over the second half of the run does not change.
@@ -224,8 +232,12 @@ fn mirrored_bias_gives_exactly_mirrored_motion() {
 #[test]
 fn mirrored_bias_gives_mirrored_turn_rates() {
     let f = robot(3);
-    let (a, _, _) = run(built(&f, gait(30.0, 2.0, 30.0, 10.0)), &opts(10.0, 1e-4));
-    let (b, _, _) = run(built(&f, gait(30.0, 2.0, 30.0, -10.0)), &opts(10.0, 1e-4));
+    let a = run(built(&f, gait(30.0, 2.0, 30.0, 10.0)), &opts(10.0, 1e-4))
+        .0
+        .expect("summary");
+    let b = run(built(&f, gait(30.0, 2.0, 30.0, -10.0)), &opts(10.0, 1e-4))
+        .0
+        .expect("summary");
     assert!(a.yaw_rate * b.yaw_rate < 0.0);
     assert!((a.yaw_rate + b.yaw_rate).abs() < 0.02 * a.yaw_rate.abs());
     assert!(a.turning_radius.is_some());
@@ -235,14 +247,18 @@ fn mirrored_bias_gives_mirrored_turn_rates() {
 fn refining_tolerance_and_step_tenfold_changes_speed_little() {
     let f = robot(3);
     let base = opts(10.0, 1e-3);
-    let (s0, _, _) = run(built(&f, gait(30.0, 2.0, 30.0, 0.0)), &base);
+    let s0 = run(built(&f, gait(30.0, 2.0, 30.0, 0.0)), &base)
+        .0
+        .expect("summary");
     let fine = SimOptions {
         rtol: 1e-4,
         atol: 1e-6,
         max_step: Some(0.1 * 0.5 / base.samples_per_cycle as f64),
         ..base.clone()
     };
-    let (s1, _, _) = run(built(&f, gait(30.0, 2.0, 30.0, 0.0)), &fine);
+    let s1 = run(built(&f, gait(30.0, 2.0, 30.0, 0.0)), &fine)
+        .0
+        .expect("summary");
     let rel = (s0.speed - s1.speed).abs() / s1.speed;
     assert!(rel < 0.005, "speed {} vs {} ({rel})", s0.speed, s1.speed);
 }

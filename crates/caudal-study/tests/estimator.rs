@@ -93,7 +93,10 @@ fn assert_agree(direct: &Metrics, measured: &Metrics, what: &str) -> Vec<&'stati
 
 #[test]
 fn a_simulation_and_its_synthetic_take_give_the_same_metrics() {
-    for (bias, name) in [(0.0, "straight"), (10.0, "turning")] {
+    // A 30° bias turns at ~4 °/s, well clear of the noisy take's yaw-rate uncertainty (the
+    // model's yaw rate is not monotonic in the bias: ~0.8 °/s at 10°, −0.5 °/s at 20°; the
+    // deflected tail's quadratic cross-flow drag outgrows the sideways part of its thrust).
+    for (bias, name) in [(0.0, "straight"), (30.0, "turning")] {
         for (noise, label) in [
             (PoolNoise::none(), "noise-free"),
             (PoolNoise::default(), "noisy"),
@@ -122,8 +125,9 @@ fn a_simulation_and_its_synthetic_take_give_the_same_metrics() {
             assert_eq!(
                 measured.turning_radius_m.is_some(),
                 bias != 0.0,
-                "{what}: measured radius {:?}",
-                measured.turning_radius_m
+                "{what}: measured radius {:?} ({:?})",
+                measured.turning_radius_m,
+                measured.notes
             );
         }
     }
