@@ -87,7 +87,9 @@ pub enum StudyError {
         pid: Option<u32>,
     },
     /// A study of more cases than the limit.
-    #[error("the study has {cases:.4e} cases, more than the limit of {limit} (--max-cases raises it)")]
+    #[error(
+        "the study has {cases:.4e} cases, more than the limit of {limit} (--max-cases raises it)"
+    )]
     TooManyCases {
         /// The number of cases (a float: it may exceed any integer type).
         cases: f64,

@@ -130,7 +130,11 @@ pub fn changes(old: &Value, new: &Value) -> Vec<String> {
                 short(old.get("robot_file")),
                 short(new.get("robot_file"))
             ),
-            _ => format!("{words}: {} then, {} now", short(old.get(k)), short(new.get(k))),
+            _ => format!(
+                "{words}: {} then, {} now",
+                short(old.get(k)),
+                short(new.get(k))
+            ),
         })
         .collect()
 }

@@ -300,7 +300,7 @@ impl Study {
                 (None, Some(r @ [a, b, s])) => {
                     let field = format!("parameter[{i}].range ({})", p.name);
                     let shown = format!("[{a}, {b}, {s}]");
-                    if !r.iter().all(|x| x.is_finite()) || !(*s > 0.0 && b >= a) {
+                    if !(r.iter().all(|x| x.is_finite()) && *s > 0.0 && b >= a) {
                         return Err(StudyError::field(
                             field,
                             shown,

@@ -62,7 +62,10 @@ fn degenerate_ranges_are_refused_naming_the_parameter() {
         ("[20.0, 40.0, 1e-300]", "a step giving 2e301 values"),
         ("[20.0, 40.0, 0.0]", "a zero step"),
         ("[nan, 40.0, 1.0]", "a NaN start"),
-        ("[1e16, 1.0000000000000004e16, 0.5]", "a step the numbers cannot resolve"),
+        (
+            "[1e16, 1.0000000000000004e16, 0.5]",
+            "a step the numbers cannot resolve",
+        ),
     ] {
         let r = load(
             t.path(),
@@ -71,7 +74,10 @@ fn degenerate_ranges_are_refused_naming_the_parameter() {
         match r {
             Err(e @ StudyError::Field { .. }) => {
                 let m = e.to_string();
-                assert!(m.contains("amplitude_deg") && m.contains("range"), "{why}: {m}");
+                assert!(
+                    m.contains("amplitude_deg") && m.contains("range"),
+                    "{why}: {m}"
+                );
             }
             other => panic!("{why} accepted: {other:?}"),
         }

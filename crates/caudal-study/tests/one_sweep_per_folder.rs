@@ -37,7 +37,10 @@ fn a_second_sweep_on_a_busy_folder_is_refused_naming_the_holder() {
         }
         other => panic!("a busy folder accepted: {other:?}"),
     }
-    assert!(!out.join("results.csv").exists(), "the refused sweep wrote rows");
+    assert!(
+        !out.join("results.csv").exists(),
+        "the refused sweep wrote rows"
+    );
     drop(held);
     sweep_with(&s, Some(&out), &SweepOptions::default(), &|_, _| {}).expect("after release");
 }
@@ -57,9 +60,13 @@ fn a_resume_removes_duplicated_rows_and_says_so() {
     std::fs::write(&path, doubled).expect("write");
     let again = sweep_with(&s, Some(&out), &SweepOptions::default(), &|_, _| {}).expect("resume");
     assert_eq!(again.rows.len(), 3);
-    assert_eq!(again.rows, first.rows);
+    // Rows hold NaN metrics (no turning radius), so compare them as text.
+    assert_eq!(format!("{:?}", again.rows), format!("{:?}", first.rows));
     assert!(
-        again.notes.iter().any(|n| n.contains("removed 3 duplicated")),
+        again
+            .notes
+            .iter()
+            .any(|n| n.contains("removed 3 duplicated")),
         "{:?}",
         again.notes
     );
