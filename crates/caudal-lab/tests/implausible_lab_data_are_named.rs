@@ -23,7 +23,10 @@ fn refused(r: Result<impl std::fmt::Debug, LabError>, what: &str) {
         Err(e @ LabError::Format { line, column, .. }) => {
             assert!(line > 0 && column > 0, "{what}: no line and column: {e}");
             assert!(e.to_string().contains("physical range"), "{what}: {e}");
-            assert!(e.to_string().chars().count() < 300, "{what}: a long message: {e}");
+            assert!(
+                e.to_string().chars().count() < 300,
+                "{what}: a long message: {e}"
+            );
         }
         other => panic!("{what} accepted: {other:?}"),
     }
@@ -48,12 +51,13 @@ fn a_load_cell_of_1e308_is_refused_naming_line_and_column() {
 fn a_motive_take_with_1e308_positions_is_refused() {
     let take = MotionTake {
         frame_rate_hz: 100.0,
-        bodies: vec![pose(50, 1e308)],
+        // 1e300 m: written in millimetres it is still a finite number.
+        bodies: vec![pose(50, 1e300)],
         markers: Vec::new(),
     };
     refused(
         parse_motive(&write_motive(&take, &MotiveWriteOptions::default())),
-        "1e308 m (Motive)",
+        "1e300 m (Motive)",
     );
     let ok = MotionTake {
         bodies: vec![pose(50, 3.0)],
@@ -64,7 +68,10 @@ fn a_motive_take_with_1e308_positions_is_refused() {
 
 #[test]
 fn a_pose_track_with_1e308_positions_or_times_is_refused() {
-    refused(parse_track(&write_track(&pose(20, 1e308))), "1e308 m (track)");
+    refused(
+        parse_track(&write_track(&pose(20, 1e308))),
+        "1e308 m (track)",
+    );
     let mut late = pose(20, 1.0);
     late.t = (0..20).map(|k| 1e300 + k as f64 * 1e290).collect();
     refused(parse_track(&write_track(&late)), "a time of 1e300 s");

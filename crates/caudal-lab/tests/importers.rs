@@ -809,13 +809,23 @@ fn extreme_values_stay_finite_and_round_trip() {
                 ,Name,b,b,b,b,b,b\n\
                 ,,Rotation,Rotation,Rotation,Position,Position,Position\n\
                 Frame,Time (Seconds),X,Y,Z,X,Y,Z\n\
-                0,0,1e300,-1e300,1e-300,1e308,0,-1e308\n\
+                0,0,1e300,-1e300,1e-300,999.5,0,-999.5\n\
                 1,1e-320,0,0,0,0,0,0\n";
+    // Positions beyond the physical range (1 km) are refused with line and column.
+    let far = text.replace("999.5,0,-999.5", "1e308,0,-1e308");
+    assert!(matches!(
+        parse_motive(&far),
+        Err(caudal_lab::LabError::Format {
+            line: 7,
+            column: 6,
+            ..
+        })
+    ));
     let take = parse_motive(text).unwrap();
     // Two stamps 1e-320 s apart would give an infinite rate: unknown instead.
     assert_eq!(take.frame_rate_hz, 0.0);
     let b = &take.bodies[0];
-    assert_eq!((b.x[0], b.y[0]), (1e308, 1e308));
+    assert_eq!((b.x[0], b.y[0]), (999.5, 999.5));
     assert!(b.yaw[0].is_nan() || (b.yaw[0] > -PI && b.yaw[0] <= PI));
     let opts = MotiveWriteOptions {
         length_unit: LengthUnit::Meters,

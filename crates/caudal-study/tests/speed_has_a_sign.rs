@@ -19,11 +19,17 @@ fn a_robot_carried_backwards_has_a_negative_speed_and_no_cot() {
     // The time series agrees: the head goes backwards along its heading.
     let tr = &out.trajectory;
     let n = tr.t.len() - 1;
-    let along = (tr.x[n] - tr.x[n / 2]) * tr.yaw[n].cos() + (tr.y[n] - tr.y[n / 2]) * tr.yaw[n].sin();
+    let along =
+        (tr.x[n] - tr.x[n / 2]) * tr.yaw[n].cos() + (tr.y[n] - tr.y[n / 2]) * tr.yaw[n].sin();
     assert!(along < 0.0);
     assert_eq!(s.cot, None);
     let e = s.entries();
-    for key in ["cot", "cot_j_per_m_kg", "stride_length_m", "stride_length_bl"] {
+    for key in [
+        "cot",
+        "cot_j_per_m_kg",
+        "stride_length_m",
+        "stride_length_bl",
+    ] {
         let v = e.iter().find(|(k, _)| *k == key).map(|(_, v)| *v);
         assert_eq!(v, Some(MetricValue::Missing), "{key}");
     }
