@@ -13,7 +13,7 @@
 //! writes.
 
 use crate::UserError;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use caudal_core::mechanism::FiveBar;
 use caudal_io::{Table, XySeries};
 use caudal_robots::{BistableFile, FishFile};

@@ -3,7 +3,7 @@
 //! (the chord swinging 5 % past the buckled spine's snap angle, 1.032 · 2√(ΔL/L_s)) stays inside the
 //! five-bar's workspace (θ₁ < 77°, θ₂ > −77°, eq. 5.4).
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use caudal_core::gait::{SpineDrive, SpineMode};
 use caudal_io::XySeries;
 use caudal_robots::BistableFile;

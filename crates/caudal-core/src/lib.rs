@@ -46,6 +46,5 @@ pub use multibody::{
 };
 pub use sim::{
     Actuator, Checkpoint, Flow, Method, MethodKind, Observation, Observer, Recorder, SimError,
-    SimOptions, Simulator, SolverStats, StepOutcome, Stop, Trajectory, Transmission,
-    RECORD_LIMIT,
+    SimOptions, Simulator, SolverStats, StepOutcome, Stop, Trajectory, Transmission, RECORD_LIMIT,
 };

@@ -35,8 +35,8 @@ fn a_long_run_keeps_a_bounded_tail_and_the_same_summary() {
     let limit = 20 * spc;
     let run = |sim: &mut Simulator<_>, limit: usize| {
         sim.reset(&m.q0, &m.v0, &m.sim).expect("reset");
-        let mut rec = Recorder::new(period, spc, bodies, limit.min(4096), f64::INFINITY)
-            .with_limit(limit);
+        let mut rec =
+            Recorder::new(period, spc, bodies, limit.min(4096), f64::INFINITY).with_limit(limit);
         let mut peak = 0;
         sim.advance_with(duration, &mut |o: &caudal_core::Observation<'_>| {
             let f = caudal_core::Observer::observe(&mut rec, o);
@@ -48,15 +48,26 @@ fn a_long_run_keeps_a_bounded_tail_and_the_same_summary() {
     };
     let (full, _) = run(&mut sim, usize::MAX);
     let (tail, peak) = run(&mut sim, limit);
-    assert!(peak <= limit, "kept {peak} samples, more than the cap {limit}");
+    assert!(
+        peak <= limit,
+        "kept {peak} samples, more than the cap {limit}"
+    );
     assert_eq!(tail.dropped + tail.t.len(), full.t.len());
     // The kept samples are the run's latest, bit for bit.
     assert_eq!(tail.t.last(), full.t.last());
-    assert_eq!(tail.x[tail.x.len() - 1].to_bits(), full.x[full.x.len() - 1].to_bits());
+    assert_eq!(
+        tail.x[tail.x.len() - 1].to_bits(),
+        full.x[full.x.len() - 1].to_bits()
+    );
     let a = summarize(&full, &inputs).expect("summary");
     let b = summarize(&tail, &inputs).expect("summary of the tail");
     let tol = a.estimates.speed.uncertainty + b.estimates.speed.uncertainty + 1e-9;
-    assert!((a.speed - b.speed).abs() <= tol, "{} vs {}", a.speed, b.speed);
+    assert!(
+        (a.speed - b.speed).abs() <= tol,
+        "{} vs {}",
+        a.speed,
+        b.speed
+    );
     let tol = a.estimates.mean_power.uncertainty + b.estimates.mean_power.uncertainty + 1e-9;
     assert!((a.mean_power - b.mean_power).abs() <= tol);
     // The run's own recorder is capped too (and reserves no more than the cap).

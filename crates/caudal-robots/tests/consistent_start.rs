@@ -73,8 +73,14 @@ fn in_vacuum_the_centre_of_mass_stays_put_for_every_robot() {
     ] {
         let (drift, p, joints) = vacuum_drift(file, 3.0);
         // Not vacuous: the joints move.
-        assert!(joints > 0.1, "{file}: joints still (max rate {joints} rad/s)");
-        assert!(drift < 1e-5, "{file}: centre of mass moved {drift} m in vacuum");
+        assert!(
+            joints > 0.1,
+            "{file}: joints still (max rate {joints} rad/s)"
+        );
+        assert!(
+            drift < 1e-5,
+            "{file}: centre of mass moved {drift} m in vacuum"
+        );
         assert!(p < 1e-6, "{file}: linear momentum {p} kg m/s in vacuum");
     }
 }

@@ -2,7 +2,12 @@
 //! trajectories it gave before, bit for bit, for every bundled robot (1 s with each file's own
 //! gait and settings, and tail N3 on the rig and with servo joints). The fixture holds, per
 //! series, the bit patterns of the sum and of the last sample, and the solver statistics, as
-//! the engine before issue 12 produced them (same code as `digest` below).
+//! the engine before issue 12 produced them (same code as `digest` below) — except the
+//! stiffness fish's line, regenerated in issue 13 (item 6), whose consistent start changed it on
+//! purpose: its gait starts with the joints moving, and the head now takes the impulsive
+//! response instead of starting at rest (the other robots start from rest and are unchanged).
+//! `CAUDAL_PRINT_DIGESTS=1 cargo test --release -p caudal-robots --test run_unchanged --
+//! --nocapture` prints the digests of the code as it is.
 
 use caudal_core::Simulator;
 use caudal_robots::spec::JointModel;
@@ -74,6 +79,10 @@ fn run_gives_the_trajectories_of_before_the_steppable_engine_bit_for_bit() {
         let rig = words.next() == Some("rig=true");
         let servo = words.next() == Some("servo=true");
         let got = digest(name, rig, servo.then_some(JointModel::Servo));
+        if std::env::var_os("CAUDAL_PRINT_DIGESTS").is_some() {
+            println!("{got}");
+            continue;
+        }
         assert_eq!(got, want, "{name} rig={rig} servo={servo}");
         checked += 1;
     }

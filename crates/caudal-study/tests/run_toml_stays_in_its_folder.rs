@@ -7,7 +7,8 @@ use std::path::Path;
 
 #[test]
 fn a_run_file_outside_the_run_folder_is_refused_unread() {
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/examples/pool/identify/A40_f2.0");
+    let src =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/examples/pool/identify/A40_f2.0");
     let t = tempfile::tempdir().expect("tmp");
     let run = t.path().join("run");
     std::fs::create_dir_all(&run).expect("dir");
@@ -17,7 +18,10 @@ fn a_run_file_outside_the_run_folder_is_refused_unread() {
     let robot = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/tadpole-n3.toml");
     let text = std::fs::read_to_string(src.join("run.toml"))
         .expect("run.toml")
-        .replace("../../../../../robots/tadpole-n3.toml", &robot.display().to_string());
+        .replace(
+            "../../../../../robots/tadpole-n3.toml",
+            &robot.display().to_string(),
+        );
     // The unchanged run is found.
     std::fs::write(run.join("run.toml"), &text).expect("write");
     discover(&run, None).expect("the example run");

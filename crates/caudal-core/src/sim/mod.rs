@@ -278,10 +278,10 @@ pub struct Trajectory {
     pub quad: Vec<[f64; N_QUAD]>,
     /// Body shapes over the last period(s): head mass centre, joints, fin tip.
     pub shapes: Vec<Shape>,
-    /// Solver statistics.
     /// Samples dropped from the start to bound memory ([`RECORD_LIMIT`]): the series begin
     /// at sample `dropped` (time `t[0]`), not at 0.
     pub dropped: usize,
+    /// Solver statistics.
     pub stats: SolverStats,
 }
 
@@ -679,6 +679,8 @@ impl<G: Gait> Simulator<G> {
     /// initial state and the quadratures at zero. `opt` gives tolerances, sample interval
     /// (`period / samples_per_cycle` of the gait as it is now), largest step and method;
     /// `opt.duration` is not used here (see [`Simulator::run`]).
+    /// From rest (`v0` all zero), the free coordinates start with the impulsive response to the
+    /// gait's initial joint rates, so a gait that starts moving gives the body no net momentum.
     pub fn reset(&mut self, q0: &[f64], v0: &[f64], opt: &SimOptions) -> Result<(), SimError> {
         let nd = self.sys.nd;
         if q0.len() != nd || v0.len() != nd {
@@ -716,9 +718,12 @@ impl<G: Gait> Simulator<G> {
         for e in &mut self.y[2 * nd + ng..] {
             *e = 0.0;
         }
-        // A gait that starts with the joints already moving: the free coordinates take the
-        // impulsive response, so the body has no net momentum (issue 13, item 6).
-        self.sys.consistent_start(0.0, &mut self.y)?;
+        // A start from rest with a gait whose joints already move: the free coordinates take
+        // the impulsive response, so the body has no net momentum (issue 13, item 6). A start
+        // from a moving state (a chained run) is taken as given.
+        if v0.iter().all(|&v| v == 0.0) {
+            self.sys.consistent_start(0.0, &mut self.y)?;
+        }
         self.tol = Tolerance {
             atol: opt.atol,
             rtol: opt.rtol,
