@@ -97,6 +97,22 @@ pub fn run_sweep(a: SweepArgs) -> Result<()> {
     }
     let rows = report.rows;
     let failed = rows.iter().filter(|r| r.error.is_some()).count();
+    let limit = caudal_core::metrics::ENERGY_RESIDUAL_LIMIT;
+    let inaccurate: Vec<usize> = rows
+        .iter()
+        .filter(|r| r.metric("energy_residual") > limit)
+        .map(|r| r.case)
+        .collect();
+    if !inaccurate.is_empty() {
+        let first: Vec<String> = inaccurate.iter().take(10).map(|k| k.to_string()).collect();
+        eprintln!(
+            "warning: {} case(s) miss their power balance by more than {:.0} % (energy_residual column): their figures may be wrong; lower rtol. Cases: {}{}",
+            inaccurate.len(),
+            100.0 * limit,
+            first.join(", "),
+            if inaccurate.len() > 10 { ", …" } else { "" }
+        );
+    }
     if a.json {
         let list: Vec<Value> = rows
             .iter()
@@ -124,7 +140,8 @@ pub fn run_sweep(a: SweepArgs) -> Result<()> {
         );
         if let Some(best) = rows
             .iter()
-            .filter(|r| r.metric("speed_m_s").is_finite())
+            // The fastest of the cases whose power balance holds.
+            .filter(|r| r.metric("speed_m_s").is_finite() && !inaccurate.contains(&r.case))
             .max_by(|a, b| a.metric("speed_m_s").total_cmp(&b.metric("speed_m_s")))
         {
             let at: Vec<String> = study

@@ -15,7 +15,7 @@
 //! results columns of `caudal sweep`) are written once, in [`Summary::entries`]; what a pool
 //! measurement of the same run reports is [`Summary::measured`].
 
-use crate::sim::Trajectory;
+use crate::sim::{Trajectory, Q_BAL, Q_MECH};
 use caudal_lab::analysis::{
     estimate_log, estimate_swim, AnalysisSettings, LogEstimate, LogValues, Metrics, SwimEstimate,
     SwimSeries,
@@ -70,6 +70,35 @@ pub struct Summary {
     pub frequency: f64,
     /// Each figure with its uncertainty over the cycles of its window.
     pub estimates: SummaryEstimates,
+    /// The power balance's miss over the window, relative to the work done there: the change
+    /// of kinetic energy (relative to the water) less the work of every load, over the
+    /// actuator work plus |that change| (`None` when no work is done). It is zero for exact
+    /// integration; above [`ENERGY_RESIDUAL_LIMIT`] the figures may be wrong.
+    pub energy_residual: Option<f64>,
+}
+
+/// Largest [`Summary::energy_residual`] without a warning: 1 % of the work over the window.
+pub const ENERGY_RESIDUAL_LIMIT: f64 = 0.01;
+
+/// The power balance's relative miss over `[t0, t1]` (see [`Summary::energy_residual`]).
+pub fn energy_residual(tr: &Trajectory, window: (f64, f64)) -> Option<f64> {
+    let n = tr.t.len();
+    if n < 2 || tr.kinetic_energy.len() != n || tr.quad.len() != n {
+        return None;
+    }
+    let at = |t: f64| tr.t.partition_point(|&x| x < t - 1e-9).min(n - 1);
+    let (k0, k1) = if window.1 > window.0 {
+        (at(window.0), at(window.1))
+    } else {
+        (0, n - 1)
+    };
+    if k1 <= k0 {
+        return None;
+    }
+    let de = tr.kinetic_energy[k1] - tr.kinetic_energy[k0];
+    let work = tr.quad[k1][Q_BAL] - tr.quad[k0][Q_BAL];
+    let scale = (tr.quad[k1][Q_MECH] - tr.quad[k0][Q_MECH]).abs() + de.abs();
+    (scale > 1e-12).then(|| (de - work).abs() / scale)
 }
 
 /// The estimates behind a [`Summary`], with their uncertainties (`caudal_lab::analysis`'s rule).
@@ -196,6 +225,7 @@ pub fn summarize(tr: &Trajectory, inp: &MetricInputs) -> Option<Summary> {
         body_length: inp.body_length,
         gravity: inp.gravity,
         frequency: f,
+        energy_residual: energy_residual(tr, window),
         estimates: SummaryEstimates {
             speed: swim.speed_m_s,
             yaw_rate: swim.yaw_rate_rad_s,
@@ -241,7 +271,7 @@ impl From<Option<f64>> for MetricValue {
 
 /// Keys of [`Summary::entries`], named by quantity and unit. The first [`COLUMN_KEYS`]`.len()`
 /// are the results columns of a study, in order; the window follows.
-pub const SUMMARY_KEYS: [&str; 21] = [
+pub const SUMMARY_KEYS: [&str; 22] = [
     "speed_m_s",
     "speed_bl_s",
     "mean_power_w",
@@ -261,16 +291,17 @@ pub const SUMMARY_KEYS: [&str; 21] = [
     "cycles_averaged",
     "mass_kg",
     "body_length_m",
+    "energy_residual",
     "window_start_s",
     "window_end_s",
 ];
 
 /// The metric columns of a study's results file, in order (the first keys of
 /// [`SUMMARY_KEYS`]).
-pub const COLUMN_KEYS: [&str; 19] = {
-    let mut k = [""; 19];
+pub const COLUMN_KEYS: [&str; 20] = {
+    let mut k = [""; 20];
     let mut i = 0;
-    while i < 19 {
+    while i < 20 {
         k[i] = SUMMARY_KEYS[i];
         i += 1;
     }
@@ -281,7 +312,7 @@ impl Summary {
     /// The summary under its named keys ([`SUMMARY_KEYS`], in that order): `mean_power_w` is the
     /// actuator power of eq. (3.26) and `cot`, `cot_j_per_m_kg` its CoT forms; the electrical
     /// ones carry `electrical` in their key; angles in degrees.
-    pub fn entries(&self) -> [(&'static str, MetricValue); 21] {
+    pub fn entries(&self) -> [(&'static str, MetricValue); 22] {
         use MetricValue::{Count, Flag, Number};
         let values = [
             Number(self.speed),
@@ -303,10 +334,11 @@ impl Summary {
             Count(self.cycles_averaged),
             Number(self.mass),
             Number(self.body_length),
+            self.energy_residual.into(),
             Number(self.window.0),
             Number(self.window.1),
         ];
-        let mut out = [("", MetricValue::Missing); 21];
+        let mut out = [("", MetricValue::Missing); 22];
         for (o, (k, v)) in out.iter_mut().zip(SUMMARY_KEYS.iter().zip(values)) {
             *o = (k, v);
         }
@@ -322,6 +354,12 @@ impl Summary {
     /// What may make a figure of this summary misleading, in words (empty: nothing known).
     pub fn warnings(&self) -> Vec<String> {
         let mut w = Vec::new();
+        if let Some(r) = self.energy_residual.filter(|&r| r > ENERGY_RESIDUAL_LIMIT) {
+            w.push(format!(
+                "energy_residual = {r:.3}: the power balance over the window misses by more than {:.0} % of the work done, so the integration is not accurate enough for these figures (lower rtol)",
+                100.0 * ENERGY_RESIDUAL_LIMIT
+            ));
+        }
         if self.thrust.is_none() && !self.forward() {
             w.push(format!(
                 "speed_m_s = {:.4} m/s is not positive (the robot goes backwards or stands): cot and stride are null",

@@ -1113,6 +1113,50 @@ impl Dynamics {
         &self.k_yaw
     }
 
+    /// Kinetic energy relative to the water (rigid body and added mass, velocities less the
+    /// current) at the current kinematics, J: the energy of the power balance
+    /// ([`Dynamics::balance_power`]).
+    pub fn relative_kinetic_energy(&self) -> f64 {
+        let cur = self.model.current;
+        self.model
+            .bodies
+            .iter()
+            .zip(&self.state)
+            .map(|(b, s)| {
+                let v = sub(s.rd, cur);
+                let u = rot_t(s.c, s.s, v);
+                0.5 * b.mass * (v[0] * v[0] + v[1] * v[1])
+                    + 0.5 * (b.inertia + b.fluid.added_yaw) * s.omega * s.omega
+                    + 0.5 * (b.fluid.added_x * u[0] * u[0] + b.fluid.added_y * u[1] * u[1])
+            })
+            .sum()
+    }
+
+    /// Power of every load on the bodies relative to the water at the last evaluation, W: the
+    /// joint torques on their relative rotation (actuators, springs, dampers, servos), the
+    /// external loads (fluid, point loads, trailing edges, tethers) on the body velocities less
+    /// the current, and the clamp's reaction. By Newton–Euler it equals the rate of
+    /// [`Dynamics::relative_kinetic_energy`] (the added-mass terms of the fluid loads do no
+    /// work on the relative motion), so its integral against the change of that energy
+    /// measures the integration error (the power balance of issue 13).
+    pub fn balance_power(&self) -> f64 {
+        let cur = self.model.current;
+        let mut p = 0.0;
+        for (i, (l, s)) in self.loads.iter().zip(&self.state).enumerate() {
+            let v = sub(s.rd, cur);
+            p += l.f_ext[0] * v[0] + l.f_ext[1] * v[1] + l.tau_ext * s.omega;
+            if i > 0 {
+                p += self.joint_torque[i] * s.theta_d;
+            }
+        }
+        if self.model.base == BaseMode::Clamped {
+            let h = &self.state[0];
+            let v = sub(h.rd, cur);
+            p += self.clamp_force[0] * v[0] + self.clamp_force[1] * v[1];
+        }
+        p
+    }
+
     /// Total kinetic energy (rigid and added mass) at the current kinematics, J.
     pub fn kinetic_energy(&self) -> f64 {
         let cur = self.model.current;

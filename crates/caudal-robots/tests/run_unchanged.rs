@@ -58,7 +58,8 @@ fn digest(name: &str, rig: bool, jm: Option<JointModel>) -> String {
     }
     let ja: f64 = tr.joint_angle.iter().flatten().sum();
     let jt: f64 = tr.joint_torque.iter().flatten().sum();
-    let q: f64 = tr.quad.iter().flatten().sum();
+    // The four quadratures of before issue 13 (the power balance's came after).
+    let q: f64 = tr.quad.iter().flat_map(|q| q[..4].iter()).sum();
     line += &format!(
         " ja={:016x} jt={:016x} quad={:016x} shapes={}",
         ja.to_bits(),

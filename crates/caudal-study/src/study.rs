@@ -179,7 +179,7 @@ pub struct Study {
 
 /// Metric columns of a results file, in order: the keys of a summary
 /// (`caudal_core::Summary::entries`, where the mapping is written once) without the window.
-pub const METRICS: [&str; 19] = caudal_core::metrics::COLUMN_KEYS;
+pub const METRICS: [&str; 20] = caudal_core::metrics::COLUMN_KEYS;
 
 /// One finished case.
 #[derive(Clone, Debug, PartialEq)]

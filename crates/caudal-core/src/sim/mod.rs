@@ -26,7 +26,9 @@
 //! `M + γh C + γ²h² K`. Steps are clipped to hit every sample time.
 //!
 //! State vector: `[q, q̇, gait state, quadratures]`, where the quadratures integrate actuator
-//! work `∫ Σ |Mᵢ θ̇ᵢ| dt` (eq. 3.26), electrical energy and the rig's reaction impulse.
+//! work `∫ Σ |Mᵢ θ̇ᵢ| dt` (eq. 3.26), electrical energy, the rig's reaction impulse and the
+//! work of every load relative to the water (the power balance: its difference from the
+//! change of kinetic energy is the integration error, [`crate::metrics`]).
 
 pub mod method;
 pub mod observe;
@@ -42,11 +44,13 @@ use crate::mechanism::FiveBar;
 use crate::multibody::{BaseMode, Dynamics, JointCommand};
 
 /// Quadrature slots.
-const Q_MECH: usize = 0;
+pub(crate) const Q_MECH: usize = 0;
 const Q_ELEC: usize = 1;
 const Q_FX: usize = 2;
 const Q_FY: usize = 3;
-const N_QUAD: usize = 4;
+/// ∫ of [`Dynamics::balance_power`]: the power balance's work.
+pub(crate) const Q_BAL: usize = 4;
+const N_QUAD: usize = 5;
 
 /// Options of one simulation.
 #[derive(Clone, Debug, PartialEq)]
@@ -274,7 +278,10 @@ pub struct Trajectory {
     pub joint_angle: Vec<Vec<f64>>,
     /// Joint torque per body, N·m.
     pub joint_torque: Vec<Vec<f64>>,
-    /// Quadratures at each sample: actuator work, electrical energy, reaction impulse x, y.
+    /// Kinetic energy relative to the water (rigid and added mass), J.
+    pub kinetic_energy: Vec<f64>,
+    /// Quadratures at each sample: actuator work, electrical energy, reaction impulse x, y,
+    /// and the power balance's work (∫ of every load's power relative to the water).
     pub quad: Vec<[f64; N_QUAD]>,
     /// Body shapes over the last period(s): head mass centre, joints, fin tip.
     pub shapes: Vec<Shape>,
@@ -384,6 +391,7 @@ impl<G: Gait> StageSystem for System<G> {
         f[o + Q_ELEC] = pe;
         f[o + Q_FX] = -fc[0];
         f[o + Q_FY] = -fc[1];
+        f[o + Q_BAL] = self.dynamics.balance_power();
         Ok(())
     }
     /// Solve `(I − γh W) k = r` in place (`r` in `kk`), with the stage matrix of this step.

@@ -236,6 +236,7 @@ impl Recorder {
             &mut tr.electrical_power,
             &mut tr.thrust,
             &mut tr.tip_lateral,
+            &mut tr.kinetic_energy,
         ] {
             c.drain(..n);
         }
@@ -275,6 +276,8 @@ impl Observer for Recorder {
         traj.electrical_power.push(pe);
         traj.thrust.push(o.thrust());
         traj.tip_lateral.push(o.tip_lateral());
+        traj.kinetic_energy
+            .push(o.dynamics.relative_kinetic_energy());
         let tq = o.dynamics.joint_torques();
         for (b, s) in st.iter().enumerate() {
             traj.joint_angle[b].push(s.theta);
