@@ -263,9 +263,15 @@ impl Study {
             path: path.to_path_buf(),
             source,
         })?;
+        Self::parse(&text, path)
+    }
+
+    /// Check the text of a study file as if read from `path` (which anchors its robot file
+    /// and labels errors).
+    pub fn parse(text: &str, path: &Path) -> Result<Self, StudyError> {
         let spec: StudySpec =
-            toml::from_str(&text).map_err(|e| StudyError::parse(path, &text, &e))?;
-        Self::from_spec(spec, path).map_err(|e| e.in_file(path, &text))
+            toml::from_str(text).map_err(|e| StudyError::parse(path, text, &e))?;
+        Self::from_spec(spec, path).map_err(|e| e.in_file(path, text))
     }
 
     /// Check a parsed study file (`path` anchors the robot file and labels errors).
