@@ -77,8 +77,11 @@ pub struct Summary {
     pub energy_residual: Option<f64>,
 }
 
-/// Largest [`Summary::energy_residual`] without a warning: 1 % of the work over the window.
-pub const ENERGY_RESIDUAL_LIMIT: f64 = 0.01;
+/// Largest [`Summary::energy_residual`] without a warning: 5 % of the work over the window.
+/// The bundled robots sit at 0.5–1.4 % however tight the tolerance (the model's own imbalance,
+/// docs/assumptions.md); a badly integrated run misses by far more (the soft fin at
+/// rtol = 0.1: 2088, i.e. 208,800 %).
+pub const ENERGY_RESIDUAL_LIMIT: f64 = 0.05;
 
 /// The power balance's relative miss over `[t0, t1]` (see [`Summary::energy_residual`]).
 pub fn energy_residual(tr: &Trajectory, window: (f64, f64)) -> Option<f64> {

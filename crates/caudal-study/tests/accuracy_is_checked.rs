@@ -17,7 +17,10 @@ fn the_soft_fin_at_a_loose_tolerance_is_flagged() {
     let path = robots().join("tadpole-n3.toml");
     let mut t: toml::Table =
         toml::from_str(&std::fs::read_to_string(&path).expect("robot")).expect("toml");
-    let fin = t.get_mut("fin").and_then(|f| f.as_table_mut()).expect("[fin]");
+    let fin = t
+        .get_mut("fin")
+        .and_then(|f| f.as_table_mut())
+        .expect("[fin]");
     fin.insert("youngs_modulus_pa".into(), toml::Value::Float(1e3));
     fin.insert("segments".into(), toml::Value::Integer(64));
     fin.insert("damping_s".into(), toml::Value::Float(0.0));
@@ -51,7 +54,10 @@ fn the_bundled_robots_balance_their_power() {
         case.duration_s = Some(8.0 * period);
         let out = run_robot(&robot, &case).expect("run");
         let r = out.summary.energy_residual.expect("a residual");
-        assert!(r < ENERGY_RESIDUAL_LIMIT, "{file} (rig {rig}): residual {r}");
+        assert!(
+            r < ENERGY_RESIDUAL_LIMIT,
+            "{file} (rig {rig}): residual {r}"
+        );
         assert!(out.warnings.iter().all(|w| !w.contains("energy_residual")));
     }
 }
