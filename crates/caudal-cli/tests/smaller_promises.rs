@@ -98,3 +98,25 @@ fn rtol_and_atol_are_separate_and_share_the_file_s_range() {
     refused(&["simulate", &tadpole, "--rtol", "0.2"], "--rtol");
     refused(&["simulate", &tadpole, "--atol", "-1"], "--atol");
 }
+
+#[test]
+fn a_short_run_reports_not_steady_and_no_radius() {
+    // 2 s at 1.7 Hz hold 3.4 periods: the run reports what it averaged, flagged not steady,
+    // with no turning radius (it used to be refused, and before that printed 66.6 m).
+    let tadpole = format!("{ROBOTS}/tadpole-n3.toml");
+    let out = caudal(&[
+        "simulate",
+        &tadpole,
+        "--duration-s",
+        "2",
+        "--frequency-hz",
+        "1.7",
+        "--json",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    assert_eq!(v["steady"], serde_json::Value::Bool(false), "{v}");
+    assert!(v["turning_radius_m"].is_null(), "{}", v["turning_radius_m"]);
+    assert!(err.contains("steady = false"), "no warning: {err}");
+}

@@ -17,8 +17,8 @@
 
 use crate::sim::{Trajectory, Q_BAL, Q_MECH};
 use caudal_lab::analysis::{
-    estimate_log, estimate_swim, AnalysisSettings, LogEstimate, LogValues, Metrics, SwimEstimate,
-    SwimSeries,
+    estimate_log, estimate_swim_with, AnalysisSettings, LogEstimate, LogValues, Metrics,
+    SwimEstimate, SwimSeries,
 };
 pub use caudal_lab::Estimate;
 
@@ -136,9 +136,10 @@ pub struct MetricInputs {
     pub clamped: bool,
 }
 
-/// Gait periods a swimming run needs for a summary: two whole cycles, each half a period clear
-/// of the run's start and end (the cycle-averaged path needs half a period on either side).
-pub const MIN_PERIODS: f64 = 3.5;
+/// Gait periods a swimming run needs for a summary: one whole cycle (tiled from the start)
+/// half a period clear of the run's end (the cycle-averaged path needs half a period on either
+/// side). A summary of fewer than 3 steady cycles says `steady = false`.
+pub const MIN_PERIODS: f64 = 2.5;
 
 /// Gait periods a clamped (rig) run needs for a summary: two whole cycles of thrust.
 pub const MIN_PERIODS_CLAMPED: f64 = 2.0;
@@ -152,9 +153,9 @@ pub fn min_periods(clamped: bool) -> f64 {
     }
 }
 
-/// Compute the summary; `None` when a swimming run holds fewer than 2 beat cycles that lie
-/// half a period clear of its start and end (it needs [`MIN_PERIODS`]), or a clamped run fewer
-/// than 2 whole cycles.
+/// Compute the summary; `None` when a swimming run holds no beat cycle that lies half a period
+/// clear of its start and end (it needs [`MIN_PERIODS`]), or a clamped run fewer than 2 whole
+/// cycles. A window that is not steady gives `steady = false`, a warning and no turning radius.
 pub fn summarize(tr: &Trajectory, inp: &MetricInputs) -> Option<Summary> {
     if tr.samples_per_cycle == 0 || !(tr.period.is_finite() && tr.period > 0.0) {
         return None;
@@ -174,7 +175,7 @@ pub fn summarize(tr: &Trajectory, inp: &MetricInputs) -> Option<Summary> {
         heading: &tr.yaw,
         tip_lateral: Some(&tr.tip_lateral),
     };
-    let swim = match estimate_swim(&series, f, Some(inp.body_length)) {
+    let swim = match estimate_swim_with(&series, f, Some(inp.body_length), 1) {
         Ok(s) => s,
         // On the rig the head does not move: a short run still has its thrust.
         Err(_) if inp.clamped => SwimEstimate {
@@ -196,7 +197,10 @@ pub fn summarize(tr: &Trajectory, inp: &MetricInputs) -> Option<Summary> {
     };
     let speed = swim.speed_m_s.value;
     let yaw_rate = swim.yaw_rate_rad_s.map_or(0.0, |e| e.value);
-    let turning_radius = swim.turning_radius_m.filter(|_| !inp.clamped);
+    // A radius from a window that is not steady (a short run, a transient) is no radius.
+    let turning_radius = swim
+        .turning_radius_m
+        .filter(|_| !inp.clamped && swim.steady);
     // The window: the swim's, or the rig thrust's when clamped.
     let (steady, cycles_averaged, window) = match &thrust {
         Some(t) => (t.steady, t.cycles, t.window_s),
@@ -361,6 +365,16 @@ impl Summary {
             w.push(format!(
                 "energy_residual = {r:.3}: the power balance over the window misses by more than {:.0} % of the work done, so the integration is not accurate enough for these figures (lower rtol)",
                 100.0 * ENERGY_RESIDUAL_LIMIT
+            ));
+        }
+        if !self.steady {
+            w.push(format!(
+                "steady = false: the figures average {} beat cycle(s) from {:.3} s to {:.3} s in which the {} is not yet steady (3 steady cycles are needed; run longer){}",
+                self.cycles_averaged,
+                self.window.0,
+                self.window.1,
+                if self.thrust.is_some() { "thrust" } else { "speed or yaw rate" },
+                if self.thrust.is_none() { "; turning_radius is null" } else { "" }
             ));
         }
         if self.thrust.is_none() && !self.forward() {

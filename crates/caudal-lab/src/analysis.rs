@@ -155,7 +155,7 @@ pub use metrics::{Metrics, VelocitySeries};
 pub use motion::{filtered_velocity, fin_tip_lateral};
 pub use runs::combine_runs;
 pub use settings::AnalysisSettings;
-pub use swim::{estimate_swim, SwimEstimate, SwimSeries};
+pub use swim::{estimate_swim, estimate_swim_with, SwimEstimate, SwimSeries};
 pub use uncertainty::estimate;
 
 use crate::data::{ForceLog, MotionTake, PowerLog};

@@ -99,14 +99,9 @@ fn run_model(m: RobotModel, case: &Case, head_half_length: f64) -> Result<CaseOu
         opt.samples_per_cycle = s;
     }
     let period = 1.0 / case.gait.frequency_hz;
+    // A run shorter than the periods a steady summary needs still reports what it averaged,
+    // flagged not steady; only one without two whole cycles is refused (below).
     let periods = caudal_core::metrics::min_periods(case.thrust_test);
-    if opt.duration < periods * period {
-        return Err(StudyError::TooShort {
-            duration: opt.duration,
-            period,
-            periods,
-        });
-    }
     let inputs = MetricInputs {
         mass: m.mass,
         gravity: m.gravity,

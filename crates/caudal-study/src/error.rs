@@ -51,7 +51,7 @@ pub enum StudyError {
         message: String,
     },
     /// A value of a study file, or an option, outside what is allowed.
-    #[error("{}{field} = {value} is out of range: {allowed}", location(path.as_deref(), *line))]
+    #[error("{}{field}{} is out of range: {allowed}", location(path.as_deref(), *line), equals(value))]
     Field {
         /// The study file, when the value came from one.
         path: Option<PathBuf>,
@@ -122,7 +122,7 @@ pub enum StudyError {
         source: Box<StudyError>,
     },
     /// The run was too short for any metric.
-    #[error("duration_s = {duration} is out of range: metrics need at least {periods} beat periods (duration_s ≥ {min} s at this frequency)", min = periods * period)]
+    #[error("duration_s = {duration} is out of range: metrics need at least {periods} beat periods (duration_s ≥ {min:.3} s at this frequency)", min = periods * period)]
     TooShort {
         /// Duration, s.
         duration: f64,
@@ -131,6 +131,15 @@ pub enum StudyError {
         /// Beat periods the run needs.
         periods: f64,
     },
+}
+
+/// ` = value`, or nothing when no single value is at fault.
+fn equals(value: &str) -> String {
+    if value.is_empty() {
+        String::new()
+    } else {
+        format!(" = {value}")
+    }
 }
 
 fn location(path: Option<&Path>, line: Option<usize>) -> String {
@@ -332,5 +341,16 @@ mod tests {
             "{msg}"
         );
         assert!(msg.contains("0 < distance_m ≤ 1"), "{msg}");
+    }
+
+    #[test]
+    fn a_field_without_a_value_prints_no_empty_equals() {
+        let msg = StudyError::field("undulating_joints", "", "an integer from 1 to 20").to_string();
+        assert_eq!(
+            msg,
+            "undulating_joints is out of range: an integer from 1 to 20"
+        );
+        let msg = StudyError::field("--shard", "3/2", "i/n with 1 ≤ i ≤ n").to_string();
+        assert!(msg.starts_with("--shard = 3/2 is out of range"), "{msg}");
     }
 }

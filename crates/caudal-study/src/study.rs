@@ -236,7 +236,7 @@ fn set_path(t: &mut toml::Table, path: &str, v: f64) -> Result<(), StudyError> {
             let is_int = matches!(cur.get(p), Some(toml::Value::Integer(_)));
             let val = if is_int {
                 if v.fract() != 0.0 {
-                    return Err(bad(path, "an integer"));
+                    return Err(StudyError::field(path, v, "an integer"));
                 }
                 toml::Value::Integer(v as i64)
             } else {

@@ -396,7 +396,7 @@ pub(super) fn analyze_motion(
         segs: &prep.segs,
         lateral: lateral.as_deref(),
     };
-    let sw = swim_cycles(&track, &found, period, s.body_length_m)?;
+    let sw = swim_cycles(&track, &found, period, s.body_length_m, 2)?;
     m.notes.extend(sw.notes);
     if sw.steady {
         m.steady_from_s = Some(sw.window_s.0);

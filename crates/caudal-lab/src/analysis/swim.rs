@@ -81,6 +81,18 @@ pub fn estimate_swim(
     frequency_hz: f64,
     body_length_m: Option<f64>,
 ) -> Result<SwimEstimate, LabError> {
+    estimate_swim_with(series, frequency_hz, body_length_m, 2)
+}
+
+/// [`estimate_swim`] that settles for `min_cycles` (at least 1) clear cycles: a simulation's
+/// single cycle is a figure without a spread (its estimates then hold 1 sample, uncertainty 0),
+/// reported `steady = false`.
+pub fn estimate_swim_with(
+    series: &SwimSeries,
+    frequency_hz: f64,
+    body_length_m: Option<f64>,
+    min_cycles: usize,
+) -> Result<SwimEstimate, LabError> {
     if !(frequency_hz.is_finite() && frequency_hz > 0.0) {
         return Err(LabError::Invalid {
             field: "frequency_hz".into(),
@@ -121,7 +133,13 @@ pub fn estimate_swim(
         segs: &segs,
         lateral: series.tip_lateral,
     };
-    swim_cycles(&track, &cycles, 1.0 / frequency_hz, body_length_m)
+    swim_cycles(
+        &track,
+        &cycles,
+        1.0 / frequency_hz,
+        body_length_m,
+        min_cycles.max(1),
+    )
 }
 
 /// A bridged track split into segments without gaps.
@@ -152,6 +170,18 @@ struct SegCh {
     psi: Channel,
 }
 
+/// [`estimate`], or a lone value (1 sample, no spread) where one cycle is allowed.
+fn estimate_or_single(values: &[f64], min_cycles: usize) -> Option<Estimate> {
+    match values {
+        [v] if min_cycles <= 1 && v.is_finite() => Some(Estimate {
+            value: *v,
+            uncertainty: 0.0,
+            samples: 1,
+        }),
+        _ => estimate(values),
+    }
+}
+
 pub(super) fn sinc(x: f64) -> f64 {
     if x.abs() < 1e-8 {
         1.0
@@ -166,6 +196,7 @@ pub(super) fn swim_cycles(
     found: &[(f64, f64)],
     period: f64,
     body_length_m: Option<f64>,
+    min_cycles: usize,
 ) -> Result<SwimEstimate, LabError> {
     let mut notes = Vec::new();
     let chans: Vec<SegCh> = tr
@@ -241,11 +272,11 @@ pub(super) fn swim_cycles(
         })
         .collect();
     let with_speed: Vec<&CycleData> = cycles.iter().filter(|c| c.speed.is_some()).collect();
-    if with_speed.len() < 2 {
+    if with_speed.len() < min_cycles {
         return Err(insufficient(
             "speed_m_s",
             format!(
-                "{} of {} beat cycles lie a half period clear of the tracking's ends and gaps; at least 2 are needed",
+                "{} of {} beat cycles lie a half period clear of the tracking's ends and gaps; at least {min_cycles} are needed",
                 with_speed.len(),
                 cycles.len()
             ),
@@ -287,13 +318,13 @@ pub(super) fn swim_cycles(
     // Speed and yaw rate.
     let steady_speed: Vec<f64> = steady.iter().filter_map(|c| c.speed).collect();
     let steady_w: Vec<f64> = steady.iter().filter_map(|c| c.yaw_rate).collect();
-    let speed = estimate(&steady_speed).ok_or_else(|| {
+    let speed = estimate_or_single(&steady_speed, min_cycles).ok_or_else(|| {
         insufficient(
             "speed_m_s",
             "fewer than 2 cycles with a finite speed in the steady window",
         )
     })?;
-    let w_est = estimate(&steady_w);
+    let w_est = estimate_or_single(&steady_w, min_cycles);
 
     // Turning radius.
     let mut turning_radius = None;
