@@ -41,8 +41,8 @@ pub use gait::{
 pub use hydro::BodyFluid;
 pub use metrics::{summarize, MetricInputs, MetricValue, Summary, SummaryEstimates};
 pub use multibody::{
-    BaseMode, Body, Coord, Dynamics, Joint, JointCommand, Model, ModelError, PointLoad, Tether,
-    TrailingEdge,
+    BaseMode, Body, Coord, Dynamics, Hold, Joint, JointCommand, Model, ModelError, PointLoad,
+    Tether, TrailingEdge,
 };
 pub use sim::{
     Actuator, Checkpoint, Flow, Method, MethodKind, Observation, Observer, Recorder, SimError,

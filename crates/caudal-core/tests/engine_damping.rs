@@ -178,10 +178,11 @@ fn tether_ends(
 /// Generalised tether load `J_dᵀ f` with `d = p − target`, `f = −k d − c ḋ`, `J_d = ∂ḋ/∂q̇`.
 fn tether_load(model: &Model, q: &[f64], v: &[f64], cmd: &[JointCommand]) -> Vec<f64> {
     let t = model.tethers[0];
+    let (stiffness, damping) = t.hold.penalty().expect("a penalty tether");
     let (p, target, vp, vt) = tether_ends(model, q, v, cmd);
     let f = [
-        -t.stiffness * (p[0] - target[0]) - t.damping * (vp[0] - vt[0]),
-        -t.stiffness * (p[1] - target[1]) - t.damping * (vp[1] - vt[1]),
+        -stiffness * (p[0] - target[0]) - damping * (vp[0] - vt[0]),
+        -stiffness * (p[1] - target[1]) - damping * (vp[1] - vt[1]),
     ];
     let still: Vec<JointCommand> = cmd
         .iter()

@@ -1,7 +1,7 @@
 //! Benchmarks of the chapter-4 and chapter-5 robots: the stiffness fish for 12 s at A = 30°,
 //! 2 Hz, L_s = 25 mm, and the bistable fish for 2 s in each mode (ΔL = 2 cm; γ = 2 cm, 60°) on
-//! the widened geometry. The bistable fish is the expensive one: its penalty pin makes the
-//! problem stiff (steps of ≈ 30 µs).
+//! the widened geometry. Since issue 14 the bistable fish's spine end is held by an exact
+//! constraint (before: a penalty pin whose fast mode took steps of ≈ 30 µs).
 //!
 //! `cargo bench -p caudal-robots --bench fishes`
 

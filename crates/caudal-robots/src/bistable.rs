@@ -1,8 +1,8 @@
 //! The robotic fish with tunable bistability (thesis ch. 5) on the engine: a head, the elastic
 //! steel spine as a chain of rigid segments joined by torsional springs (clamped to the head
 //! at its start), the compliant caudal fin continuing it, and the spine's end E pinned to the
-//! end point of the five-bar on the head by a tether (a stiff penalty pin, see
-//! [`caudal_core::Tether`]). The mechanism drives E along the monostable arc (eqs. 5.5–5.6) or
+//! end point of the five-bar on the head by a tether (held exactly by a constraint, or by a
+//! stiff penalty spring, see [`caudal_core::Hold`]). The mechanism drives E along the monostable arc (eqs. 5.5–5.6) or
 //! along the bistable path with the spine precompressed by ΔL (eqs. 5.19–5.20); the spine's
 //! shape, any snap-through and the fin's bending come out of the dynamics. This is the
 //! dynamic model of the bistable mode that the thesis leaves open. With
@@ -18,7 +18,7 @@ use crate::gait::{GaitKind, GaitSpec};
 use crate::model::{check_trailing_edge, BuildOptions, RobotModel};
 use crate::spec::{FluidSpec, JointModel, ServoSpec, SimulationSpec};
 use caudal_core::mechanism::FiveBar;
-use caudal_core::{Actuator, Joint, ServoSpine, SpineDrive, SpineMode, Tether, Transmission};
+use caudal_core::{Actuator, Hold, Joint, ServoSpine, SpineDrive, SpineMode, Tether, Transmission};
 use serde::Deserialize;
 
 /// A bistable-fish robot file (`kind = "bistable-fish"`).
@@ -137,14 +137,93 @@ pub struct BistableFin {
     pub trailing_edge_coefficient: f64,
 }
 
-/// The penalty pin at E.
+/// The pin at E between the spine's end and the mechanism.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct TetherSpec {
-    /// Stiffness, N/m.
-    pub stiffness_n_m: f64,
-    /// Damping, N·s/m.
-    pub damping_n_s_m: f64,
+    /// How the pin is held: `"constraint"` (the default: exactly, by a Lagrange multiplier) or
+    /// `"penalty"` (a stiff spring and damper, the model before issue 14).
+    #[serde(default)]
+    pub hold: PinHold,
+    /// Penalty stiffness, N/m (`hold = "penalty"` only).
+    pub stiffness_n_m: Option<f64>,
+    /// Penalty damping, N·s/m (`hold = "penalty"` only).
+    pub damping_n_s_m: Option<f64>,
+    /// Rate of the constraint's drift stabilisation, rad/s (`hold = "constraint"` only;
+    /// default [`PIN_STABILIZATION_RAD_S`]).
+    pub stabilization_rad_s: Option<f64>,
+}
+
+/// How the pin at E is held.
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum PinHold {
+    /// Exactly: the spine's end stays on the mechanism's path.
+    #[default]
+    Constraint,
+    /// By a stiff spring and damper.
+    Penalty,
+}
+
+/// Default rate of the pin constraint's drift stabilisation (Baumgarte, critically damped),
+/// rad/s: its 10-ms time constant is far above a step, and far below a beat.
+pub const PIN_STABILIZATION_RAD_S: f64 = 100.0;
+
+impl TetherSpec {
+    /// Check the keys of the chosen hold.
+    pub fn validate(&self) -> Result<(), RobotError> {
+        let only = |field: &str, value: f64, hold: &str| -> RobotError {
+            RobotError::field(
+                field,
+                value,
+                format!("no {field} with hold = \"{hold}\" (it applies to the other hold only)"),
+            )
+        };
+        match self.hold {
+            PinHold::Constraint => {
+                if let Some(k) = self.stiffness_n_m {
+                    return Err(only("tether.stiffness_n_m", k, "constraint"));
+                }
+                if let Some(c) = self.damping_n_s_m {
+                    return Err(only("tether.damping_n_s_m", c, "constraint"));
+                }
+                if let Some(w) = self.stabilization_rad_s {
+                    check_positive("tether.stabilization_rad_s", w, 1e6)?;
+                }
+            }
+            PinHold::Penalty => {
+                if let Some(w) = self.stabilization_rad_s {
+                    return Err(only("tether.stabilization_rad_s", w, "penalty"));
+                }
+                let k = self.stiffness_n_m.ok_or_else(|| RobotError::Field {
+                    field: "tether.stiffness_n_m".into(),
+                    value: "missing".into(),
+                    allowed: "a stiffness > 0 for hold = \"penalty\"".into(),
+                })?;
+                check_positive("tether.stiffness_n_m", k, 1e12)?;
+                check_range(
+                    "tether.damping_n_s_m",
+                    self.damping_n_s_m.unwrap_or(0.0),
+                    0.0,
+                    1e9,
+                )?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The engine's hold.
+    pub fn hold(&self) -> Hold {
+        match self.hold {
+            PinHold::Constraint => Hold::Constraint {
+                stabilization: self.stabilization_rad_s.unwrap_or(PIN_STABILIZATION_RAD_S),
+            },
+            PinHold::Penalty => Hold::Penalty {
+                stiffness: self.stiffness_n_m.unwrap_or(0.0),
+                damping: self.damping_n_s_m.unwrap_or(0.0),
+            },
+        }
+    }
 }
 
 /// The bistable fish's cranks cross (the "X" linkage, eq. 5.4).
@@ -312,8 +391,7 @@ impl BistableFile {
             ));
         }
         self.mechanism.validate()?;
-        check_positive("tether.stiffness_n_m", self.tether.stiffness_n_m, 1e12)?;
-        check_range("tether.damping_n_s_m", self.tether.damping_n_s_m, 0.0, 1e9)?;
+        self.tether.validate()?;
         self.servo.validate()?;
         self.simulation.validate()?;
         self.gait.validate("gait")?;
@@ -388,8 +466,7 @@ impl BistableFile {
                 body: spine_end,
                 point: [-ell, 0.0],
                 channels: [0, 1],
-                stiffness: self.tether.stiffness_n_m,
-                damping: self.tether.damping_n_s_m,
+                hold: self.tether.hold(),
             }],
             trailing_edges,
         )?;

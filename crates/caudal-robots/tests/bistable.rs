@@ -164,9 +164,7 @@ fn slow_bistable_stroke_snaps_near_the_predicted_angle() {
     f.fluid.density_kg_m3 = 0.0;
     f.spine.damping_s = 0.02;
     f.fin.damping_s = 0.02;
-    // A softer pin makes the run cheap; the snap is a property of the spine.
-    f.tether.stiffness_n_m = 2e4;
-    f.tether.damping_n_s_m = 22.0;
+    // The pin is the default constraint: the snap is a property of the spine.
     let dl = 0.01;
     let g = GaitSpec {
         kind: GaitKind::Bistable,

@@ -5,7 +5,9 @@
 //! the engine before issue 12 produced them (same code as `digest` below) — except the
 //! stiffness fish's line, regenerated in issue 13 (item 6), whose consistent start changed it on
 //! purpose: its gait starts with the joints moving, and the head now takes the impulsive
-//! response instead of starting at rest (the other robots start from rest and are unchanged).
+//! response instead of starting at rest (the other robots start from rest and are unchanged);
+//! and the two bistable fish's lines, regenerated in issue 14 (item 3), whose spine end is now
+//! held by an exact constraint instead of a penalty spring (and integrated at rtol 0.05).
 //! `CAUDAL_PRINT_DIGESTS=1 cargo test --release -p caudal-robots --test run_unchanged --
 //! --nocapture` prints the digests of the code as it is.
 

@@ -61,3 +61,31 @@ fn the_bundled_robots_balance_their_power() {
         assert!(out.warnings.iter().all(|w| !w.contains("energy_residual")));
     }
 }
+
+/// Regression (issue 14): the gyroscopic added-mass force and the Munk moment used to count as
+/// loads' work in the balance, which left a floor of 0.5–4.5 % that no tolerance removed. Their
+/// work only trades energy with the water's share of the kinetic energy, so without it the
+/// residual is an integration error and shrinks with rtol.
+#[test]
+fn the_power_balance_closes_as_the_tolerance_shrinks() {
+    for file in [
+        "tadpole-n3.toml",
+        "stiffness-fish.toml",
+        "bistable-fish.toml",
+    ] {
+        let robot = caudal_robots::load_robot(&robots().join(file)).expect("robot");
+        let residual = |rtol: f64| {
+            let mut case = Case::with_gait(robot.gait().clone());
+            case.duration_s = Some(6.0 / robot.gait().frequency_hz);
+            case.rtol = Some(rtol);
+            case.atol = Some(rtol * 1e-2);
+            let out = run_robot(&robot, &case).expect("run");
+            out.summary.energy_residual.expect("a residual")
+        };
+        let (loose, tight) = (residual(1e-3), residual(1e-6));
+        assert!(
+            tight < 1e-3 && tight < 0.2 * loose,
+            "{file}: residual {loose} at rtol 1e-3, {tight} at 1e-6"
+        );
+    }
+}

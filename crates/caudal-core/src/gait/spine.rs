@@ -225,26 +225,42 @@ impl Gait for ServoSpine {
 }
 
 impl ServoSpine {
-    /// E's position and velocity in the head frame for servo angles `state` moving at `w`.
-    fn commands_at(&self, t: f64, state: &[f64], w: [f64; 2], out: &mut [JointCommand]) {
-        let phi = [state[0], state[1]];
+    /// E (mechanism frame) and its velocity for servo angles `phi` moving at `w`.
+    fn motion(&self, t: f64, phi: [f64; 2], w: [f64; 2]) -> (V2, V2) {
         let p = self.end_point(t, phi);
         // E's velocity along the servo motion, by a central difference of the kinematics.
         let h = 1e-7;
         let pa = self.end_point(t, [phi[0] - h * w[0], phi[1] - h * w[1]]);
         let pb = self.end_point(t, [phi[0] + h * w[0], phi[1] + h * w[1]]);
-        let v = [(pb[0] - pa[0]) / (2.0 * h), (pb[1] - pa[1]) / (2.0 * h)];
+        (
+            p,
+            [(pb[0] - pa[0]) / (2.0 * h), (pb[1] - pa[1]) / (2.0 * h)],
+        )
+    }
+
+    /// E's position, velocity and acceleration in the head frame for servo angles `state`
+    /// moving at `w` (the acceleration, which an exact pin needs, by a central difference in
+    /// time along the servos' motion).
+    fn commands_at(&self, t: f64, state: &[f64], w: [f64; 2], out: &mut [JointCommand]) {
+        let phi = [state[0], state[1]];
+        let (p, v) = self.motion(t, phi, w);
+        let h = 1e-6 / self.drive.frequency.max(1e-3);
+        let velocity_at = |dt: f64| {
+            let q = [phi[0] + dt * w[0], phi[1] + dt * w[1]];
+            self.motion(t + dt, q, self.rates(t + dt, &q)).1
+        };
+        let (va, vb) = (velocity_at(-h), velocity_at(h));
+        let a = [(vb[0] - va[0]) / (2.0 * h), (vb[1] - va[1]) / (2.0 * h)];
         let e = self.drive.to_head(p);
-        // The tether is a spring and damper on position and rate; it uses no acceleration.
         out[0] = JointCommand {
             angle: e[0],
             rate: -v[0],
-            accel: 0.0,
+            accel: -a[0],
         };
         out[1] = JointCommand {
             angle: e[1],
             rate: -v[1],
-            accel: 0.0,
+            accel: -a[1],
         };
     }
 }

@@ -326,6 +326,13 @@ impl<G: Gait> System<G> {
         let gs = &rest[..ng];
         let mut d = vec![0.0; ng];
         self.gait.evaluate(t, gs, &mut self.cmd, &mut d);
+        if self.dynamics.has_constraints() {
+            // Exact tethers: their points start with their targets' velocities.
+            self.dynamics.assemble(q, v, &self.cmd, false);
+            if !self.dynamics.accelerations(&mut self.qdd) || !self.dynamics.project_velocity(v) {
+                return Err(SimError::Singular { time: t });
+            }
+        }
         if self.cmd.iter().all(|c| c.rate == 0.0) {
             return Ok(());
         }
@@ -397,7 +404,11 @@ impl<G: Gait> StageSystem for System<G> {
     /// Solve `(I − γh W) k = r` in place (`r` in `kk`), with the stage matrix of this step.
     fn stage_solve(&mut self, kk: &mut [f64], gh: f64) {
         let nd = self.nd;
-        let (m_n, tmp, dynamics) = (&self.m_n[..nd * nd], &mut self.tmp[..nd], &self.dynamics);
+        let (m_n, tmp, dynamics) = (
+            &self.m_n[..nd * nd],
+            &mut self.tmp[..nd],
+            &mut self.dynamics,
+        );
         let (kq, kv) = kk[..2 * nd].split_at(nd);
         let k_diag = &dynamics.k_diag[..nd];
         // rhs_v = M_n r_v − γh K r_q.
@@ -424,6 +435,9 @@ impl<G: Gait> StageSystem for System<G> {
             }
         }
         dynamics.solve_factored(tmp);
+        if dynamics.has_constraints() {
+            dynamics.constrain_stage(tmp, kq, kv, gh);
+        }
         kk[nd..2 * nd].copy_from_slice(&tmp[..nd]);
         for i in 0..nd {
             kk[i] += gh * tmp[i];

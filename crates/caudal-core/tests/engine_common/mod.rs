@@ -6,7 +6,7 @@
 
 use caudal_core::rng::SeededRng;
 use caudal_core::{
-    BaseMode, Body, BodyFluid, Coord, Dynamics, Joint, JointCommand, Model, Servo, Tether,
+    BaseMode, Body, BodyFluid, Coord, Dynamics, Hold, Joint, JointCommand, Model, Servo, Tether,
 };
 
 /// Reproducible random states from the workspace's seeded generator ([`caudal_core::rng`]).
@@ -174,8 +174,10 @@ pub fn tethered_model(fluid: f64) -> Model {
         body: 5,
         point: [-0.04, 0.0],
         channels: [3, 4],
-        stiffness: 2.0e3,
-        damping: 3.0,
+        hold: Hold::Penalty {
+            stiffness: 2.0e3,
+            damping: 3.0,
+        },
     });
     m
 }

@@ -11,6 +11,8 @@
 //! to eqs. (3.9)–(3.21) solved together; `M` and `g` are assembled in O(bodies) with composite
 //! sums, so the inner loop does no allocation.
 
+mod constraint;
+
 use crate::actuator::Servo;
 use crate::hydro::BodyFluid;
 use crate::linalg::{
@@ -129,11 +131,11 @@ pub struct TrailingEdge {
     pub added_mass_per_length: f64,
 }
 
-/// A pin that ties a point of a body to a target moving in the head frame, enforced by a
-/// stiff spring and damper (penalty): the force `−k d − c ḋ` acts on the body at the point
-/// and its reaction on the head at the target, so momentum is conserved. The target's head-
-/// frame coordinates and their rates come from two gait channels (`angle` = coordinate, m).
-/// The stiffness enters the implicit solver's matrix, so `k` may be large.
+/// A pin that ties a point of a body to a target moving in the head frame: the force on the
+/// body at the point has its reaction on the head at the target, so momentum is conserved. The
+/// target's head-frame coordinates, their rates and accelerations come from two gait channels
+/// (`angle` = coordinate, m). How the pin is held is [`Hold`]: exactly (a constraint) or by a
+/// stiff spring (a penalty).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Tether {
     /// Body holding the point.
@@ -142,10 +144,40 @@ pub struct Tether {
     pub point: V2,
     /// Gait channels giving the target's x and y in the head frame.
     pub channels: [usize; 2],
-    /// Penalty stiffness, N/m.
-    pub stiffness: f64,
-    /// Penalty damping, N·s/m.
-    pub damping: f64,
+    /// How the pin is held.
+    pub hold: Hold,
+}
+
+/// How a [`Tether`] holds its point on the target.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Hold {
+    /// A stiff spring and damper: the force `−k d − c ḋ` for the offset `d = p − target`. The
+    /// stiffness enters the implicit solver's matrix, so `k` may be large, but the pin's own
+    /// fast mode limits the step.
+    Penalty {
+        /// Stiffness, N/m.
+        stiffness: f64,
+        /// Damping, N·s/m.
+        damping: f64,
+    },
+    /// The constraint `d = 0` held by a Lagrange multiplier (the pin's force) at the
+    /// acceleration level, `d̈ + 2ω ḋ + ω² d = 0` (Baumgarte stabilisation, critically damped at
+    /// `stabilization` rad/s, so the drift of the integrated state decays instead of growing).
+    /// The multiplier enters the stage solve of the implicit methods, so no fast mode remains.
+    Constraint {
+        /// Rate ω of the drift stabilisation, rad/s.
+        stabilization: f64,
+    },
+}
+
+impl Hold {
+    /// The penalty's stiffness and damping, `None` for a constraint.
+    pub fn penalty(&self) -> Option<(f64, f64)> {
+        match *self {
+            Hold::Penalty { stiffness, damping } => Some((stiffness, damping)),
+            Hold::Constraint { .. } => None,
+        }
+    }
 }
 
 /// A constant external force applied at a point of a body.
@@ -342,6 +374,10 @@ pub struct Dynamics {
     tether_j: Vec<V2>,
     /// Force of each tether on its body at the last assembly, world frame, N.
     tether_force: Vec<V2>,
+    /// Whether any tether is a penalty spring (its `k JᵀJ`, `c JᵀJ` enter the stage matrix).
+    penalized: bool,
+    /// Rows of the tethers held exactly.
+    con: constraint::Constraints,
 }
 
 impl Dynamics {
@@ -428,7 +464,8 @@ impl Dynamics {
         if let Some(te) = model.trailing_edges.iter().find(|e| e.body >= nb) {
             return Err(ModelError::BadTrailingEdge { body: te.body });
         }
-        let tethered = !model.tethers.is_empty();
+        let tethered = model.tethers.iter().any(|t| t.hold.penalty().is_some());
+        let holds: Vec<Hold> = model.tethers.iter().map(|t| t.hold).collect();
         let mut tether_path = Vec::new();
         for t in &model.tethers {
             if t.body >= nb {
@@ -469,11 +506,13 @@ impl Dynamics {
             k_diag,
             c_diag,
             k_yaw: vec![0.0; nd],
-            k_tether: vec![0.0; if tethered { nd * nd } else { 0 }],
-            c_tether: vec![0.0; if tethered { nd * nd } else { 0 }],
+            k_tether: vec![0.0; if model.tethers.is_empty() { 0 } else { nd * nd }],
+            c_tether: vec![0.0; if model.tethers.is_empty() { 0 } else { nd * nd }],
             tether_path,
             tether_j: vec![[0.0; 2]; nd],
             tether_force: vec![[0.0; 2]; model.tethers.len()],
+            penalized: tethered,
+            con: constraint::Constraints::new(&holds, nd),
             model,
         })
     }
@@ -486,6 +525,11 @@ impl Dynamics {
     /// Whether the model has tethers.
     pub fn has_tethers(&self) -> bool {
         !self.model.tethers.is_empty()
+    }
+
+    /// Whether any tether is a penalty spring ([`Hold::Penalty`]).
+    pub fn has_penalty_tethers(&self) -> bool {
+        self.penalized
     }
 
     /// World position of a tether's point and of its target, and their velocities.
@@ -509,24 +553,32 @@ impl Dynamics {
     fn tether_loads(&mut self, cmd: &[JointCommand]) {
         for k in 0..self.model.tethers.len() {
             let t = self.model.tethers[k];
+            let Some((stiffness, damping)) = t.hold.penalty() else {
+                continue;
+            };
             let (p, q, vp, vt) = self.tether_points(&t, cmd);
             let d = sub(p, q);
             let dd = sub(vp, vt);
             let f = [
-                -t.stiffness * d[0] - t.damping * dd[0],
-                -t.stiffness * d[1] - t.damping * dd[1],
+                -stiffness * d[0] - damping * dd[0],
+                -stiffness * d[1] - damping * dd[1],
             ];
             // The spring part: the damper's share is the penalty's own high-frequency noise.
-            self.tether_force[k] = [-t.stiffness * d[0], -t.stiffness * d[1]];
-            let rb = self.state[t.body].r;
-            let lb = &mut self.loads[t.body];
-            lb.f_ext = add(lb.f_ext, f);
-            lb.tau_ext += cross(sub(p, rb), f);
-            let r0 = self.state[0].r;
-            let l0 = &mut self.loads[0];
-            l0.f_ext = sub(l0.f_ext, f);
-            l0.tau_ext -= cross(sub(q, r0), f);
+            self.tether_force[k] = [-stiffness * d[0], -stiffness * d[1]];
+            self.pin_force(&t, p, q, f);
         }
+    }
+
+    /// Force `f` (world) on a tether's body at `p`, its reaction on the head at the target `q`.
+    fn pin_force(&mut self, t: &Tether, p: V2, q: V2, f: V2) {
+        let rb = self.state[t.body].r;
+        let lb = &mut self.loads[t.body];
+        lb.f_ext = add(lb.f_ext, f);
+        lb.tau_ext += cross(sub(p, rb), f);
+        let r0 = self.state[0].r;
+        let l0 = &mut self.loads[0];
+        l0.f_ext = sub(l0.f_ext, f);
+        l0.tau_ext -= cross(sub(q, r0), f);
     }
 
     /// `k Jᵀ J`, `c Jᵀ J` of the tethers at the current kinematics (`J = ∂(p − target)/∂q`).
@@ -536,17 +588,10 @@ impl Dynamics {
         self.c_tether.iter_mut().for_each(|x| *x = 0.0);
         for k in 0..self.model.tethers.len() {
             let t = self.model.tethers[k];
-            let (p, q, _, _) = self.tether_points(&t, cmd);
-            self.tether_j.iter_mut().for_each(|j| *j = [0.0; 2]);
-            for &c in &self.tether_path[k] {
-                // Head x, y move point and target alike; yaw turns both about the head.
-                let about = match self.coords[c] {
-                    Coord::Yaw => sub(p, q),
-                    Coord::Joint(b) => sub(p, self.state[b].p),
-                    _ => continue,
-                };
-                self.tether_j[c] = perp(about);
-            }
+            let Some((stiffness, damping)) = t.hold.penalty() else {
+                continue;
+            };
+            self.pin_jacobian(k, cmd);
             for i in 0..nd {
                 let ji = self.tether_j[i];
                 if ji == [0.0; 2] {
@@ -555,22 +600,40 @@ impl Dynamics {
                 for j in 0..nd {
                     let jj = self.tether_j[j];
                     let g = ji[0] * jj[0] + ji[1] * jj[1];
-                    self.k_tether[i * nd + j] += t.stiffness * g;
-                    self.c_tether[i * nd + j] += t.damping * g;
+                    self.k_tether[i * nd + j] += stiffness * g;
+                    self.c_tether[i * nd + j] += damping * g;
                 }
             }
         }
     }
 
-    /// Potential energy of the tethers' penalty springs at the current kinematics, J.
+    /// `tether_j` ← the columns `∂(p − target)/∂q` of tether `k` (zero off its path).
+    fn pin_jacobian(&mut self, k: usize, cmd: &[JointCommand]) {
+        let t = self.model.tethers[k];
+        let (p, q, _, _) = self.tether_points(&t, cmd);
+        self.tether_j.iter_mut().for_each(|j| *j = [0.0; 2]);
+        for &c in &self.tether_path[k] {
+            // Head x, y move point and target alike; yaw turns both about the head.
+            let about = match self.coords[c] {
+                Coord::Yaw => sub(p, q),
+                Coord::Joint(b) => sub(p, self.state[b].p),
+                _ => continue,
+            };
+            self.tether_j[c] = perp(about);
+        }
+    }
+
+    /// Potential energy of the tethers' penalty springs at the current kinematics, J (a
+    /// constraint stores none).
     pub fn tether_energy(&self, cmd: &[JointCommand]) -> f64 {
         self.model
             .tethers
             .iter()
-            .map(|t| {
+            .filter_map(|t| {
+                let (k, _) = t.hold.penalty()?;
                 let (p, q, _, _) = self.tether_points(t, cmd);
                 let d = sub(p, q);
-                0.5 * t.stiffness * (d[0] * d[0] + d[1] * d[1])
+                Some(0.5 * k * (d[0] * d[0] + d[1] * d[1]))
             })
             .sum()
     }
@@ -903,11 +966,14 @@ impl Dynamics {
     pub fn assemble(&mut self, q: &[f64], v: &[f64], cmd: &[JointCommand], damping: bool) {
         self.kinematics(q, v, None, cmd);
         self.body_loads();
-        if self.has_tethers() {
+        if self.penalized {
             self.tether_loads(cmd);
-            if damping {
-                self.tether_matrices(cmd);
-            }
+        }
+        if damping && self.has_tethers() {
+            self.tether_matrices(cmd);
+        }
+        if self.has_constraints() {
+            self.constraint_rows(cmd);
         }
         let nd = self.coords.len();
         let mut mass = std::mem::take(&mut self.mass);
@@ -955,7 +1021,8 @@ impl Dynamics {
         }
     }
 
-    /// Solve `M q̈ = g` after [`Dynamics::assemble`]. Returns `false` if `M` is singular.
+    /// Solve `M q̈ = g` after [`Dynamics::assemble`] (with the multipliers of the exact tethers,
+    /// whose forces then join the body loads). Returns `false` if `M` is singular.
     pub fn accelerations(&mut self, qdd: &mut [f64]) -> bool {
         let nd = self.coords.len();
         self.factor.copy_from_slice(&self.mass);
@@ -964,7 +1031,7 @@ impl Dynamics {
         }
         qdd.copy_from_slice(&self.force);
         cholesky_solve(&self.factor, nd, qdd);
-        true
+        !self.has_constraints() || self.apply_constraints(qdd)
     }
 
     /// Full accelerations of every body for known `q̈`, reusing the positions, angles and
@@ -1036,12 +1103,16 @@ impl Dynamics {
                 self.wfactor[i * nd + 2] += b * self.k_yaw[i];
             }
         }
+        if self.has_constraints() {
+            self.add_geometric_stiffness();
+        }
         if self.has_tethers() {
             for i in 0..nd * nd {
                 self.wfactor[i] += a * self.c_tether[i] + b * self.k_tether[i];
             }
         }
         lu_factor(&mut self.wfactor, &mut self.wpiv, nd)
+            && (!self.has_constraints() || self.factor_stage_constraints())
     }
 
     /// The head-yaw column of the stiffness `K = −M ∂q̈/∂q`: turning the whole robot at fixed
@@ -1093,8 +1164,9 @@ impl Dynamics {
         &self.c_diag
     }
 
-    /// Tethers' stiffness `k Jᵀ J` of the last assembly with damping (row-major nd×nd; empty
-    /// without tethers).
+    /// Tethers' stiffness of the last assembly with damping: `k Jᵀ J` of the penalty pins, and
+    /// once the stage matrix is factored the geometric stiffness of the exact pins' forces
+    /// (row-major nd×nd; empty without tethers).
     pub fn tether_stiffness(&self) -> &[f64] {
         &self.k_tether
     }
@@ -1135,10 +1207,11 @@ impl Dynamics {
     /// Power of every load on the bodies relative to the water at the last evaluation, W: the
     /// joint torques on their relative rotation (actuators, springs, dampers, servos), the
     /// external loads (fluid, point loads, trailing edges, tethers) on the body velocities less
-    /// the current, and the clamp's reaction. By Newton–Euler it equals the rate of
-    /// [`Dynamics::relative_kinetic_energy`] (the added-mass terms of the fluid loads do no
-    /// work on the relative motion), so its integral against the change of that energy
-    /// measures the integration error (the power balance of issue 13).
+    /// the current, and the clamp's reaction, less the work of the gyroscopic added-mass loads
+    /// (which only trade energy with the water's share of the kinetic energy). By Newton–Euler
+    /// and Kirchhoff it equals the rate of [`Dynamics::relative_kinetic_energy`], so its
+    /// integral against the change of that energy measures the integration error (the power
+    /// balance of issue 13).
     pub fn balance_power(&self) -> f64 {
         let cur = self.model.current;
         let mut p = 0.0;
@@ -1148,6 +1221,12 @@ impl Dynamics {
             if i > 0 {
                 p += self.joint_torque[i] * s.theta_d;
             }
+            // The gyroscopic added-mass force and the Munk moment work on the body at
+            // ω u_x u_y (a_y − a_x): what the turning body axes feed the water's kinetic energy
+            // ½ uᵀ A u (Kirchhoff: body and water together lose nothing), so not a load's work.
+            let fl = &self.model.bodies[i].fluid;
+            let u = rot_t(s.c, s.s, v);
+            p -= s.omega * u[0] * u[1] * (fl.added_y - fl.added_x);
         }
         if self.model.base == BaseMode::Clamped {
             let h = &self.state[0];

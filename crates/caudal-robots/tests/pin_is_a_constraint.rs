@@ -1,0 +1,115 @@
+//! Issue 14, item 3: the bistable fish's spine end is held on the mechanism's path by a
+//! constraint (a Lagrange multiplier with Baumgarte stabilisation) instead of a stiff penalty
+//! spring, which took 30–40 µs steps. Guarded here: the pin holds (the end stays on the path to
+//! a micrometre), the penalty model converges to the constraint as its stiffness grows (the
+//! law that makes the constraint the penalty's limit), and the constraint takes far fewer steps.
+
+use caudal_core::{Flow, Observation, Simulator, SolverStats};
+use caudal_robots::bistable::BistableFile;
+use caudal_robots::gait::GaitKind;
+use caudal_robots::BuildOptions;
+use std::path::Path;
+
+fn fish(hold: &str) -> BistableFile {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/bistable-fish-wide.toml");
+    let text = std::fs::read_to_string(path).expect("robot file");
+    let text = text.replace("hold = \"constraint\"", hold);
+    let mut t: toml::Table = toml::from_str(&text).expect("toml");
+    t.remove("kind");
+    t.try_into().expect("bistable fish")
+}
+
+/// Forward distance of the head over `[duration − 2, duration]` s, the largest offset of the
+/// spine end from its target after the 1-s ramp (at the start the spine is straight, where an
+/// inextensible chain cannot move its end along itself and the pin's axial row is lost), and
+/// the solver statistics, for ΔL = 2 cm at 2 Hz.
+fn run(f: &BistableFile, duration: f64) -> (f64, f64, SolverStats) {
+    let mut gait = f.gait.clone();
+    gait.kind = GaitKind::Bistable;
+    gait.delta_l_m = 0.02;
+    let drive = f.drive(&gait).expect("drive");
+    let m = f
+        .build(&BuildOptions {
+            gait,
+            thrust_test: false,
+            current_m_s: None,
+            joint_model: None,
+        })
+        .expect("build");
+    let end = m.fin_first_body - 1;
+    let ell = f.spine.length_m / f.spine.segments as f64;
+    let mut opt = m.sim.clone();
+    opt.rtol = 1e-5;
+    opt.atol = 1e-8;
+    let mut sim = Simulator::new(m.dynamics, m.gait, m.actuators).expect("sim");
+    sim.reset(&m.q0, &m.v0, &opt).expect("reset");
+    let (mut x1, mut x0, mut off) = (0.0, f64::NAN, 0.0f64);
+    sim.advance_with(duration, &mut |o: &Observation<'_>| {
+        let d = o.dynamics();
+        let p = d.point(end, [-ell, 0.0]);
+        let h = &o.bodies()[0];
+        let e = drive.to_head(drive.point(o.time()).0);
+        let q = [
+            h.p[0] + h.c * e[0] - h.s * e[1],
+            h.p[1] + h.s * e[0] + h.c * e[1],
+        ];
+        if o.time() >= 1.0 {
+            off = off.max((p[0] - q[0]).hypot(p[1] - q[1]));
+        }
+        if o.time() >= duration - 2.0 && x0.is_nan() {
+            x0 = h.p[0];
+        }
+        x1 = h.p[0];
+        Flow::Continue
+    })
+    .expect("run");
+    (x1 - x0, off, sim.stats())
+}
+
+#[test]
+fn the_constraint_holds_the_spine_end_on_the_path() {
+    let (dist, off, _) = run(&fish("hold = \"constraint\""), 3.0);
+    assert!(dist > 0.05, "the fish does not swim: {dist} m");
+    // The 2e5-N/m penalty pin stretches by its 70-N axial load over 2e5 N/m = 0.35 mm.
+    assert!(off < 2e-5, "the spine end left its path by {off} m");
+}
+
+#[test]
+fn the_penalty_pin_converges_to_the_constraint() {
+    let (d_con, _, s_con) = run(&fish("hold = \"constraint\""), 5.0);
+    let pen = |k: f64| {
+        run(
+            &fish(&format!(
+                "hold = \"penalty\"\nstiffness_n_m = {k:e}\ndamping_n_s_m = 50.0"
+            )),
+            5.0,
+        )
+    };
+    let (d_soft, off_soft, s_stiff) = pen(2e5);
+    let (d_stiff, off_stiff, _) = pen(2e6);
+    let (e_soft, e_stiff) = ((d_soft - d_con).abs(), (d_stiff - d_con).abs());
+    assert!(
+        off_stiff < off_soft,
+        "a stiffer pin strays more: {off_stiff} m against {off_soft} m"
+    );
+    assert!(
+        e_stiff < e_soft && e_stiff < 0.01 * d_con,
+        "distance {d_con} m (constraint), {d_stiff} m (2e6 N/m), {d_soft} m (2e5 N/m)"
+    );
+    assert!(
+        3 * s_con.steps < s_stiff.steps,
+        "the constraint takes {} steps, the 2e5-N/m pin {}",
+        s_con.steps,
+        s_stiff.steps
+    );
+}
+
+#[test]
+fn a_constraint_refuses_penalty_keys() {
+    let f = fish("hold = \"constraint\"\nstiffness_n_m = 2e5");
+    let err = f.validate().expect_err("refused").to_string();
+    assert!(err.contains("tether.stiffness_n_m"), "{err}");
+    let f = fish("hold = \"penalty\"");
+    let err = f.validate().expect_err("refused").to_string();
+    assert!(err.contains("tether.stiffness_n_m"), "{err}");
+}
