@@ -5,6 +5,7 @@ mod analyze;
 mod beam;
 mod buckle;
 mod compare;
+mod foil;
 mod gait;
 mod identify;
 mod modulate;
@@ -57,6 +58,9 @@ enum Command {
     Reach(reach::Args),
     /// Large-deflection beam by the chained-beam-constraint model (eqs. 5.7-5.18).
     Beam(beam::Args),
+    /// Heaving and pitching flat plate by the unsteady vortex model, beside Theodorsen and
+    /// Garrick.
+    Foil(foil::Args),
     /// Swimming metrics of pool recordings (Motive, pose, load-cell, power files) with
     /// uncertainties.
     Analyze(analyze::Args),
@@ -120,6 +124,7 @@ fn main() -> ExitCode {
         Command::Modulate(a) => modulate::run(a),
         Command::Reach(a) => reach::run(a),
         Command::Beam(a) => beam::run(a),
+        Command::Foil(a) => foil::run(a),
         Command::Analyze(a) => analyze::run(a),
         Command::Compare(a) => compare::run(a),
         Command::Report(a) => report::run(a),

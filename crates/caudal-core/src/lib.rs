@@ -7,6 +7,8 @@
 //!   mass matrix (rigid plus added inertia) and loads;
 //! - [`actuator`]: servo torque–speed limits and electrical power;
 //! - [`mechanism`]: the five-bar parallel mechanism (eqs. 4.8–4.13);
+//! - [`foil`]: the 2-D unsteady lumped-vortex model of a thin fin with a free wake
+//!   (Theodorsen, Garrick, Wagner as validated limits);
 //! - [`beam`]: cantilever and pseudo-rigid-body models of a leaf-spring tail (eqs. 4.1–4.16);
 //! - [`gait`]: the CPG of eq. (3.1) and the travelling wave of eqs. (2.1)–(2.3);
 //! - [`sim`]: the steppable simulator: stiff (Rosenbrock-W) methods behind a trait, uniform
@@ -23,6 +25,7 @@ pub mod beam;
 pub mod buckled;
 pub mod cbcm;
 pub mod elastica;
+pub mod foil;
 pub mod gait;
 pub mod hydro;
 pub mod linalg;
