@@ -506,3 +506,63 @@ fn bad_inputs_are_refused() {
     // The closed forms' own limits: C(0) = 1.
     assert_eq!(theodorsen(0.0).re, 1.0);
 }
+
+/// The mean thrust from the pressure loads and the leading-edge suction equals the rate of
+/// change of the fluid's impulse, `T̄ = ρ Δ(Σ Γ_k y_k) / Δt` over whole cycles (the force on
+/// the body is `−dP/dt`, `P = ρ Σ Γ_k (y_k, −x_k)` over bound and wake vortices; Saffman,
+/// *Vortex Dynamics*, sec. 3.2). This checks the suction — the whole thrust of a heaving
+/// plate — by a route that never looks at the leading edge.
+#[test]
+fn mean_thrust_equals_the_rate_of_change_of_vortex_impulse() {
+    use caudal_core::foil::plate_nodes;
+    for (k, pitch_deg) in [(1.0, 0.0), (2.0, 1.0)] {
+        let m = motion(k, 0.02, pitch_deg, 0.25);
+        let n = 40;
+        let spc = auto_steps_per_cycle(n, k);
+        let mut cfg = FoilConfig::new(n, RHO, [SPEED, 0.0], CHORD);
+        cfg.wake = WakeModel::Free;
+        cfg.planned_steps = 5 * spc;
+        let mut foil = VortexFoil::new(cfg).expect("valid");
+        let period = 1.0 / m.frequency;
+        let dt = period / spc as f64;
+        let mut pos = vec![[0.0; 2]; n + 1];
+        let mut vel = vec![[0.0; 2]; n + 1];
+        let impulse_y = |foil: &VortexFoil| {
+            let (wp, wg) = foil.wake();
+            let wake: f64 = wp.iter().zip(wg).map(|(p, g)| g * p[1]).sum();
+            let bound: f64 = foil
+                .loads()
+                .panels
+                .iter()
+                .map(|p| p.circulation * p.vortex_point[1])
+                .sum();
+            RHO * (wake + bound)
+        };
+        let (mut p0, mut thrust, mut count) = (0.0, 0.0, 0);
+        for step in 1..=5 * spc {
+            plate_nodes(&m, period, step as f64 * dt, &mut pos, &mut vel);
+            let l = foil
+                .step(
+                    dt,
+                    &BodyState {
+                        positions: &pos,
+                        velocities: &vel,
+                    },
+                )
+                .expect("step")
+                .clone();
+            if step == 3 * spc {
+                p0 = impulse_y(&foil);
+            } else if step > 3 * spc {
+                thrust -= l.force[0];
+                count += 1;
+            }
+        }
+        let from_loads = thrust / count as f64;
+        let from_impulse = (impulse_y(&foil) - p0) / (2.0 * period);
+        assert!(
+            rel(from_loads, from_impulse).abs() < 0.03,
+            "k = {k}: thrust {from_loads} N/m from the loads, {from_impulse} from the impulse"
+        );
+    }
+}
