@@ -145,7 +145,8 @@ pub struct TetherSpec {
     /// `"penalty"` (a stiff spring and damper, the model before issue 14).
     #[serde(default)]
     pub hold: PinHold,
-    /// Penalty stiffness, N/m (`hold = "penalty"` only).
+    /// Stiffness of the mechanism at E, N/m: the penalty spring's (`hold = "penalty"`,
+    /// required), or the constraint's compliance `1/k` (`hold = "constraint"`; absent: rigid).
     pub stiffness_n_m: Option<f64>,
     /// Penalty damping, N·s/m (`hold = "penalty"` only).
     pub damping_n_s_m: Option<f64>,
@@ -182,7 +183,7 @@ impl TetherSpec {
         match self.hold {
             PinHold::Constraint => {
                 if let Some(k) = self.stiffness_n_m {
-                    return Err(only("tether.stiffness_n_m", k, "constraint"));
+                    check_positive("tether.stiffness_n_m", k, 1e12)?;
                 }
                 if let Some(c) = self.damping_n_s_m {
                     return Err(only("tether.damping_n_s_m", c, "constraint"));
@@ -217,6 +218,7 @@ impl TetherSpec {
         match self.hold {
             PinHold::Constraint => Hold::Constraint {
                 stabilization: self.stabilization_rad_s.unwrap_or(PIN_STABILIZATION_RAD_S),
+                compliance: self.stiffness_n_m.map_or(0.0, |k| 1.0 / k),
             },
             PinHold::Penalty => Hold::Penalty {
                 stiffness: self.stiffness_n_m.unwrap_or(0.0),

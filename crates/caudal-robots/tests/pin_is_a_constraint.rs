@@ -13,7 +13,9 @@ use std::path::Path;
 fn fish(hold: &str) -> BistableFile {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/bistable-fish-wide.toml");
     let text = std::fs::read_to_string(path).expect("robot file");
-    let text = text.replace("hold = \"constraint\"", hold);
+    let text = text
+        .replace("hold = \"constraint\"", hold)
+        .replace("stiffness_n_m = 2.0e5", "");
     let mut t: toml::Table = toml::from_str(&text).expect("toml");
     t.remove("kind");
     t.try_into().expect("bistable fish")
@@ -106,9 +108,9 @@ fn the_penalty_pin_converges_to_the_constraint() {
 
 #[test]
 fn a_constraint_refuses_penalty_keys() {
-    let f = fish("hold = \"constraint\"\nstiffness_n_m = 2e5");
+    let f = fish("hold = \"constraint\"\ndamping_n_s_m = 50.0");
     let err = f.validate().expect_err("refused").to_string();
-    assert!(err.contains("tether.stiffness_n_m"), "{err}");
+    assert!(err.contains("tether.damping_n_s_m"), "{err}");
     let f = fish("hold = \"penalty\"");
     let err = f.validate().expect_err("refused").to_string();
     assert!(err.contains("tether.stiffness_n_m"), "{err}");

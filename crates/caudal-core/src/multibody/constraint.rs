@@ -23,6 +23,10 @@ pub(crate) struct Constraints {
     pub(crate) tethers: Vec<usize>,
     /// Their stabilisation rates ω, rad/s.
     rate: Vec<f64>,
+    /// Their constraint-force mixing `ε = ω² c` for the compliance `c`, m/(N·s²); and its
+    /// share in the stage solve, `ε / (1 + 2ωγh + ω²γ²h²)`.
+    eps: Vec<f64>,
+    weps: Vec<f64>,
     /// `J` (rows × nd, row-major).
     j: Vec<f64>,
     /// `γ` per row.
@@ -53,9 +57,15 @@ impl Constraints {
     pub(crate) fn new(holds: &[Hold], nd: usize) -> Self {
         let mut c = Constraints::default();
         for (k, h) in holds.iter().enumerate() {
-            if let Hold::Constraint { stabilization } = *h {
+            if let Hold::Constraint {
+                stabilization,
+                compliance,
+            } = *h
+            {
                 c.tethers.push(k);
                 c.rate.push(stabilization);
+                // J q̈ + ε λ = γ with ε = ω² c: at rest ω² d = −ε λ, so d = −c λ.
+                c.eps.push(stabilization * stabilization * compliance);
             }
         }
         let n = c.rows();
@@ -71,6 +81,7 @@ impl Constraints {
         c.ws = vec![0.0; n * n];
         c.wpiv = vec![0; n];
         c.target = vec![[0.0; 2]; c.tethers.len()];
+        c.weps = c.eps.clone();
         c
     }
 
@@ -90,8 +101,10 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// a compliance that only matters in the lost direction.
 pub const REGULARIZATION: f64 = 1e-6;
 
-/// `s ← J Y` (`s[r·n + c] = J_r · Y_c`) regularised, then LU in place.
-fn schur(j: &[f64], y: &[f64], n: usize, nd: usize, s: &mut [f64], piv: &mut [usize]) -> bool {
+/// `s ← J Y` (`s[r·n + c] = J_r · Y_c`) regularised, plus each pin's mixing `eps` on its rows'
+/// diagonal, then LU in place.
+fn schur(j: &[f64], y: &[f64], nd: usize, eps: &[f64], s: &mut [f64], piv: &mut [usize]) -> bool {
+    let n = 2 * eps.len();
     let mut big: f64 = 0.0;
     for r in 0..n {
         for c in 0..n {
@@ -100,7 +113,7 @@ fn schur(j: &[f64], y: &[f64], n: usize, nd: usize, s: &mut [f64], piv: &mut [us
         big = big.max(s[r * n + r].abs());
     }
     for r in 0..n {
-        s[r * n + r] += REGULARIZATION * big;
+        s[r * n + r] += REGULARIZATION * big + eps[r / 2];
     }
     lu_factor(s, piv, n)
 }
@@ -201,7 +214,7 @@ impl Dynamics {
         for r in 0..n {
             cholesky_solve(&self.factor, nd, &mut c.y[r * nd..(r + 1) * nd]);
         }
-        schur(&c.j, &c.y, n, nd, &mut c.s, &mut c.piv)
+        schur(&c.j, &c.y, nd, &c.eps, &mut c.s, &mut c.piv)
     }
 
     /// The geometric stiffness of the pins' forces into the tether stiffness: a force `f` at
@@ -209,33 +222,38 @@ impl Dynamics {
     /// coordinate `i`, the target for the head's yaw), so `K_ij = −∂Q_i/∂q_j = f · (p − P)`
     /// with `P` the pivot of the more distal of the two (compression softens the chain).
     pub(super) fn add_geometric_stiffness(&mut self) {
-        let nd = self.coords.len();
         for i in 0..self.con.tethers.len() {
             let k = self.con.tethers[i];
             let t = self.model.tethers[k];
-            let f: V2 = self.tether_force[k];
             let st = &self.state[t.body];
             let p = add(st.p, rot(st.c, st.s, t.point));
-            let q = self.con.target[i];
-            let path = &self.tether_path[k];
-            for (a, &ca) in path.iter().enumerate() {
-                for (b, &cb) in path.iter().enumerate() {
-                    // The path runs from the body to the root, yaw last: the lower index is the
-                    // more distal.
-                    let deeper = path[a.min(b)];
-                    let pivot = match self.coords[deeper] {
-                        Coord::Joint(body) => self.state[body].p,
-                        _ => q,
-                    };
-                    let r = sub(p, pivot);
-                    self.k_tether[ca * nd + cb] += f[0] * r[0] + f[1] * r[1];
-                }
+            let (q, f) = (self.con.target[i], self.tether_force[k]);
+            self.add_pin_geometric(k, p, q, f);
+        }
+    }
+
+    /// The geometric stiffness of force `f` held by tether `k` at `p` (target `q`) into the
+    /// tether stiffness (see [`Dynamics::add_geometric_stiffness`]).
+    pub(super) fn add_pin_geometric(&mut self, k: usize, p: V2, q: V2, f: V2) {
+        let nd = self.coords.len();
+        let path = &self.tether_path[k];
+        for (a, &ca) in path.iter().enumerate() {
+            for (b, &cb) in path.iter().enumerate() {
+                // The path runs from the body to the root, yaw last: the lower index is the
+                // more distal.
+                let deeper = path[a.min(b)];
+                let pivot = match self.coords[deeper] {
+                    Coord::Joint(body) => self.state[body].p,
+                    _ => q,
+                };
+                let r = sub(p, pivot);
+                self.k_tether[ca * nd + cb] += f[0] * r[0] + f[1] * r[1];
             }
         }
     }
 
     /// After [`Dynamics::factor_implicit`] factored `A`: `A⁻¹ Jᵀ` and `J A⁻¹ Jᵀ`.
-    pub(super) fn factor_stage_constraints(&mut self) -> bool {
+    pub(super) fn factor_stage_constraints(&mut self, gh: f64) -> bool {
         let nd = self.coords.len();
         let n = self.con.rows();
         let c = &mut self.con;
@@ -248,7 +266,10 @@ impl Dynamics {
                 &mut c.wy[r * nd..(r + 1) * nd],
             );
         }
-        schur(&c.j, &c.wy, n, nd, &mut c.ws, &mut c.wpiv)
+        for (i, w) in c.rate.iter().enumerate() {
+            c.weps[i] = c.eps[i] / (1.0 + 2.0 * w * gh + w * w * gh * gh);
+        }
+        schur(&c.j, &c.wy, nd, &c.weps, &mut c.ws, &mut c.wpiv)
     }
 
     /// Project a stage solution: `x` (on entry `A⁻¹ b`) gains `A⁻¹ Jᵀ μ` so that its

@@ -160,13 +160,18 @@ pub enum Hold {
         /// Damping, N·s/m.
         damping: f64,
     },
-    /// The constraint `d = 0` held by a Lagrange multiplier (the pin's force) at the
-    /// acceleration level, `d̈ + 2ω ḋ + ω² d = 0` (Baumgarte stabilisation, critically damped at
-    /// `stabilization` rad/s, so the drift of the integrated state decays instead of growing).
-    /// The multiplier enters the stage solve of the implicit methods, so no fast mode remains.
+    /// The constraint `d = 0`, or `d = −c λ` for a compliance `c`, held by a Lagrange
+    /// multiplier λ (the pin's force) at the acceleration level, `d̈ + 2ω ḋ + ω² d = −ω² c λ`
+    /// (Baumgarte stabilisation, critically damped at `stabilization` rad/s, so the drift of
+    /// the integrated state decays instead of growing; the compliance as constraint-force
+    /// mixing, so at rest the pin gives `1/c` N/m like a spring). The multiplier enters the
+    /// stage solve of the implicit methods, so no fast mode remains: a compliant pin behaves
+    /// as a stiff spring quasi-statically without the spring's own vibration.
     Constraint {
         /// Rate ω of the drift stabilisation, rad/s.
         stabilization: f64,
+        /// Compliance `c` of the pin, m/N (0: rigid).
+        compliance: f64,
     },
 }
 
@@ -592,6 +597,9 @@ impl Dynamics {
                 continue;
             };
             self.pin_jacobian(k, cmd);
+            let (p, q, _, _) = self.tether_points(&t, cmd);
+            let d = sub(p, q);
+            self.add_pin_geometric(k, p, q, [-stiffness * d[0], -stiffness * d[1]]);
             for i in 0..nd {
                 let ji = self.tether_j[i];
                 if ji == [0.0; 2] {
@@ -1112,7 +1120,7 @@ impl Dynamics {
             }
         }
         lu_factor(&mut self.wfactor, &mut self.wpiv, nd)
-            && (!self.has_constraints() || self.factor_stage_constraints())
+            && (!self.has_constraints() || self.factor_stage_constraints(a))
     }
 
     /// The head-yaw column of the stiffness `K = −M ∂q̈/∂q`: turning the whole robot at fixed
