@@ -115,3 +115,24 @@ fn a_constraint_refuses_penalty_keys() {
     let err = f.validate().expect_err("refused").to_string();
     assert!(err.contains("tether.stiffness_n_m"), "{err}");
 }
+
+/// A compliant constraint (the mechanism's stiffness at E as the pin's compliance) gives like
+/// the penalty spring of the same stiffness, without the spring's fast mode.
+#[test]
+fn a_compliant_pin_gives_like_the_spring_of_its_stiffness() {
+    let (d_con, off_con, s_con) = run(&fish("hold = \"constraint\"\nstiffness_n_m = 2e5"), 5.0);
+    let (d_pen, off_pen, s_pen) = run(
+        &fish("hold = \"penalty\"\nstiffness_n_m = 2e5\ndamping_n_s_m = 50.0"),
+        5.0,
+    );
+    assert!(
+        (d_con - d_pen).abs() < 5e-3 * d_pen,
+        "distance {d_con} m (compliant constraint) against {d_pen} m (spring)"
+    );
+    // Both stretch by the axial load over the stiffness, a third of a millimetre.
+    assert!(
+        (off_con - off_pen).abs() < 0.2 * off_pen,
+        "stretch {off_con} m against {off_pen} m"
+    );
+    assert!(3 * s_con.steps < s_pen.steps, "{s_con:?} against {s_pen:?}");
+}
