@@ -161,12 +161,19 @@ fn print_table(study: &LoadedModulation, res: &ModulationResults, wall: f64) {
     if !res.rules.is_empty() {
         let g = study.rule_grid_m();
         println!(
-            "rule (eqs. 4.47–4.48, c1 = {}): L_s {}–{} mm in {} mm steps, {} s per run",
+            "rule (eqs. 4.47–4.48, c1 = {}, {:?} power): L_s {}–{} mm in {} mm steps, {} per run",
             s.c1,
+            s.rule_power,
             mm(g[0]),
             mm(g[g.len() - 1]),
             s.rule_step_mm,
-            s.duration_s
+            match (s.duration_cycles, s.duration_s) {
+                (Some(c), _) => format!("{c} beat cycles"),
+                (None, d) => format!(
+                    "{} s",
+                    d.unwrap_or(caudal_study::modulation::DEFAULT_RULE_DURATION_S)
+                ),
+            }
         );
         println!("  f (Hz)  L_ss (mm)  V (m/s)  CoT (J/(m·kg))      δ");
         for r in &res.rules {

@@ -31,6 +31,14 @@ pub struct Args {
     /// Also write the comparison as Markdown to this file (e.g. docs/validation.md).
     #[arg(long)]
     markdown: Option<PathBuf>,
+    /// Stiffness fish: beat cycles each case swims (a fixed number of beats, not seconds).
+    #[arg(long, default_value_t = caudal_study::stiffness_fish::DEFAULT_CYCLES)]
+    cycles: f64,
+    /// Stiffness fish: solve for the head's axial drag area under each reading of the
+    /// thesis (Fig. 4.10 at A = 30° or 40°, Fig. 4.11's maxima), run the grid for each and
+    /// compare them against every speed reference (docs/assumptions.md).
+    #[arg(long)]
+    calibrate: bool,
 }
 
 /// Run the command.
@@ -38,7 +46,14 @@ pub fn run(a: Args) -> Result<()> {
     match a.robot.as_str() {
         "tadpole" => run_tadpole(a),
         "stiffness-fish" => {
-            crate::validate_fish::run(&a.robots, a.quick, a.json, a.markdown.as_deref())
+            let o = crate::validate_fish::FishArgs {
+                quick: a.quick,
+                json: a.json,
+                markdown: a.markdown.as_deref(),
+                cycles: a.cycles,
+                calibrate: a.calibrate,
+            };
+            crate::validate_fish::run(&a.robots, &o)
         }
         "bistable-fish" => {
             crate::validate_bistable::run(&a.robots, a.quick, a.json, a.markdown.as_deref())

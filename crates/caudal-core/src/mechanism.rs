@@ -46,6 +46,46 @@ pub enum Unreachable {
     },
 }
 
+/// How the servo torques follow from the coupler forces (eqs. 4.38, 4.41; ambiguity A11).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TorqueAngle {
+    /// `τᵢ = F_ri d₁ sin(φ_coupler − φ_crank)`, the moment `r × F` of the coupler force about
+    /// the servo axis with every angle counter-clockwise: what virtual work gives, so that
+    /// `τ·φ̇ = F·v_C` exactly.
+    #[default]
+    VirtualWork,
+    /// The printed equations: `τ₁ = F_r1 d₁ sin(φ₁ + φ₃)` (eq. 4.38) with `F_r1` along
+    /// `(cos φ₃, sin φ₃)` (eqs. 4.36–4.37), and `τ₂ = F_r2 d₁ sin(φ₂ + φ₄)` (eq. 4.41) with
+    /// `F_r2` along `(−cos φ₄, sin φ₄)` (eqs. 4.39–4.40). The second equals the virtual-work
+    /// torque (its φ₄ is measured from the mirrored axis); the first does only where
+    /// `sin(φ₁ + φ₃) = sin(φ₃ − φ₁)`, i.e. `φ₁ = 0` or `φ₃ = ±90°` (mod 180°).
+    Printed,
+}
+
+/// The torque of a crank of length `crank` at angle `phi_crank` driven through a coupler at
+/// angle `phi_coupler` (counter-clockwise, from the crank's elbow towards the end point) that
+/// carries force `force` (positive pulling the elbow towards the end point), under
+/// convention `angle`; `mirrored` is servo B's branch, whose printed angle is measured from
+/// the mirrored axis (`φ₄ = 180° − φ_coupler`, eqs. 4.39–4.41).
+pub fn crank_torque(
+    angle: TorqueAngle,
+    force: f64,
+    crank: f64,
+    phi_crank: f64,
+    phi_coupler: f64,
+    mirrored: bool,
+) -> f64 {
+    match (angle, mirrored) {
+        (TorqueAngle::VirtualWork, _) => force * crank * (phi_coupler - phi_crank).sin(),
+        // eq. (4.38)
+        (TorqueAngle::Printed, false) => force * crank * (phi_crank + phi_coupler).sin(),
+        // eq. (4.41) with φ₄ = π − φ_coupler
+        (TorqueAngle::Printed, true) => {
+            force * crank * (phi_crank + (std::f64::consts::PI - phi_coupler)).sin()
+        }
+    }
+}
+
 /// A five-bar mechanism in its own frame `O_p`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FiveBar {
@@ -68,6 +108,8 @@ pub struct FiveBar {
     /// Crossed cranks (the "X" linkage of chapter 5, eq. 5.4: φ₁ = +acos(…) + θ₅,
     /// φ₂ = −acos(…) + θ₆); `false` is the open five-bar of chapter 4 (eq. 4.13).
     pub crossed: bool,
+    /// How [`FiveBar::statics`] turns coupler forces into servo torques.
+    pub torque_angle: TorqueAngle,
 }
 
 impl FiveBar {
@@ -176,9 +218,12 @@ impl FiveBar {
     /// the end point at `c` moves with velocity `v_c` and pushes on its load with force `f_c`.
     ///
     /// Each coupler keeps its length: `u·(Ċ − Ȧ₂) = 0` with `u = C − A₂`, so
-    /// `φ̇₁ = (u_a·Ċ)/(u_a·A₂')` and likewise for B. With `δC = U⁻¹ D δφ` (rows of `U` are
-    /// `u_a`, `u_b`; `D = diag(u_a·A₂', u_b·B₂')`), the torques are `τ = Dᵀ U⁻ᵀ F`, so that
-    /// `τ·φ̇ = F·Ċ` exactly. Returns `([τ₁, τ₂], [φ̇₁, φ̇₂])`.
+    /// `φ̇₁ = (u_a·Ċ)/(u_a·A₂')` and likewise for B. The load splits into the two coupler
+    /// forces `F = g_a u_a + g_b u_b` (`Uᵀ g = F`, rows of `U` are `u_a`, `u_b`); with
+    /// [`TorqueAngle::VirtualWork`] the torques are `τ = D g` (`D = diag(u_a·A₂', u_b·B₂')`,
+    /// `u_a·A₂' = d₁ d₂ sin(φ₃ − φ₁)`), so that `τ·φ̇ = F·Ċ` exactly; with
+    /// [`TorqueAngle::Printed`] they are eqs. (4.38), (4.41) as printed ([`crank_torque`]).
+    /// Returns `([τ₁, τ₂], [φ̇₁, φ̇₂])`.
     pub fn statics(&self, c: V2, v_c: V2, f_c: V2) -> Result<([f64; 2], [f64; 2]), Unreachable> {
         let (phi1, phi2) = self.inverse(c)?;
         let (a2, b2) = self.elbows(phi1, phi2);
@@ -197,7 +242,32 @@ impl FiveBar {
             (ub[1] * f_c[0] - ub[0] * f_c[1]) / det,
             (-ua[1] * f_c[0] + ua[0] * f_c[1]) / det,
         ];
-        Ok(([d1 * g[0], d2 * g[1]], rates))
+        let torques = match self.torque_angle {
+            TorqueAngle::VirtualWork => [d1 * g[0], d2 * g[1]],
+            TorqueAngle::Printed => {
+                let la = ua[0].hypot(ua[1]);
+                let lb = ub[0].hypot(ub[1]);
+                [
+                    crank_torque(
+                        TorqueAngle::Printed,
+                        g[0] * la,
+                        self.crank,
+                        phi1,
+                        ua[1].atan2(ua[0]),
+                        false,
+                    ),
+                    crank_torque(
+                        TorqueAngle::Printed,
+                        g[1] * lb,
+                        self.crank,
+                        phi2,
+                        ub[1].atan2(ub[0]),
+                        true,
+                    ),
+                ]
+            }
+        };
+        Ok((torques, rates))
     }
 
     /// Check a trajectory `c(t)` at `n + 1` evenly spaced times on `[t0, t1]`; on failure
@@ -242,6 +312,7 @@ mod tests {
             phi2_min: f64::NEG_INFINITY,
             phi2_max: 86f64.to_radians(),
             crossed: false,
+            torque_angle: TorqueAngle::VirtualWork,
         }
     }
 
@@ -298,6 +369,52 @@ mod tests {
                 (work_servos - work_load).abs() < 1e-6 * (1.0 + work_load.abs()),
                 "{work_servos} vs {work_load}"
             );
+        }
+    }
+
+    #[test]
+    fn printed_and_virtual_work_torque_angles_agree_where_the_angles_make_them_equal() {
+        let (f, d1) = (3.0, 0.115);
+        for k in -10..=10 {
+            let phi3 = 0.3 * k as f64;
+            // φ₁ = 0: sin(φ₁ + φ₃) = sin(φ₃ − φ₁).
+            let vw = crank_torque(TorqueAngle::VirtualWork, f, d1, 0.0, phi3, false);
+            let pr = crank_torque(TorqueAngle::Printed, f, d1, 0.0, phi3, false);
+            assert!((vw - pr).abs() < 1e-12, "φ₁ = 0, φ₃ = {phi3}");
+            // φ₃ = 90°: both are cos φ₁.
+            let phi1 = 0.2 * k as f64;
+            let half = std::f64::consts::FRAC_PI_2;
+            let vw = crank_torque(TorqueAngle::VirtualWork, f, d1, phi1, half, false);
+            let pr = crank_torque(TorqueAngle::Printed, f, d1, phi1, half, false);
+            assert!((vw - pr).abs() < 1e-12, "φ₃ = 90°, φ₁ = {phi1}");
+            // Servo B's printed angle is mirrored: always the virtual-work torque.
+            let vw = crank_torque(TorqueAngle::VirtualWork, f, d1, phi1, phi3, true);
+            let pr = crank_torque(TorqueAngle::Printed, f, d1, phi1, phi3, true);
+            assert!((vw - pr).abs() < 1e-12, "servo B, φ₂ = {phi1}, φ₄ = {phi3}");
+        }
+        // Elsewhere servo A's differ.
+        let vw = crank_torque(TorqueAngle::VirtualWork, f, d1, 0.5, 1.0, false);
+        let pr = crank_torque(TorqueAngle::Printed, f, d1, 0.5, 1.0, false);
+        assert!((vw - pr).abs() > 0.1 * vw.abs());
+    }
+
+    #[test]
+    fn printed_statics_changes_only_servo_a_and_not_the_rates() {
+        let vw = mech();
+        let pr = FiveBar {
+            torque_angle: TorqueAngle::Printed,
+            ..vw
+        };
+        let (delta, d0) = (0.02, 0.138);
+        for k in -8..=8 {
+            let th = k as f64 * 0.05;
+            let c = [delta + d0 * th.cos(), d0 * th.sin()];
+            let v = [-d0 * th.sin() * 5.0, d0 * th.cos() * 5.0];
+            let f = [0.2, 1.1 - 0.1 * k as f64];
+            let (ta, ra) = vw.statics(c, v, f).expect("reachable");
+            let (tb, rb) = pr.statics(c, v, f).expect("reachable");
+            assert_eq!(ra, rb);
+            assert!((ta[1] - tb[1]).abs() < 1e-12 * (1.0 + ta[1].abs()));
         }
     }
 

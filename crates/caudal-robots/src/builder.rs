@@ -460,6 +460,7 @@ impl FiveBarSpec {
             phi2_min: rad(self.phi2_min_deg, f64::NEG_INFINITY),
             phi2_max: rad(self.phi2_max_deg, f64::INFINITY),
             crossed,
+            torque_angle: caudal_core::mechanism::TorqueAngle::VirtualWork,
         }
     }
 

@@ -6,7 +6,12 @@
 //!
 //! The five-bar's end point follows the arc of eqs. (4.8)–(4.9) at radius `d₀ = (d₀ + L_s) − L_s`;
 //! a trajectory that leaves the workspace is refused with the first time and point. Servo
-//! torques come from the mechanism statics by virtual work and give the power of eq. (4.46).
+//! torques come from the mechanism statics and give the power of eq. (4.46); the robot file's
+//! `[power]` table picks what eqs. (4.38)–(4.44) leave open ([`FishPower`]): whether the plate's
+//! own inertia loads the servos (the printed statics of link 1, eq. 4.44, have no inertia
+//! term; the dynamics' joint torque has it) and whether the crank torque is the printed
+//! `sin(φ₁ + φ₃)` of eq. (4.38) or the virtual-work `sin(φ₃ − φ₁)`. Without the plate's inertia
+//! the power is recomputed at every sample by a [`StaticPowerProbe`] and replaces the engine's.
 
 use crate::builder::{
     assemble, check_gait, servo_of, BodyChain, FiveBarSpec, HeadBuilder, Segment,
@@ -17,10 +22,13 @@ use crate::model::{check_trailing_edge, fin_trailing_edge, BuildOptions, RobotMo
 use crate::spec::{FluidSpec, JointModel, ServoSpec, SimulationSpec};
 use caudal_core::beam::{SliderTail, Strip};
 use caudal_core::hydro::drag_factor;
-use caudal_core::mechanism::FiveBar;
-use caudal_core::{Actuator, Joint, Servo, Stroke, Transmission};
+use caudal_core::mechanism::{FiveBar, TorqueAngle};
+use caudal_core::{
+    Actuator, Flow, Joint, Observation, Observer, Servo, Stroke, Trajectory, Transmission,
+};
 use serde::Deserialize;
 use std::f64::consts::TAU;
+use std::sync::{Arc, Mutex};
 
 /// A stiffness-fish robot file (`kind = "stiffness-fish"`).
 #[derive(Clone, Debug, Deserialize, PartialEq)]
@@ -53,6 +61,156 @@ pub struct FishFile {
     /// Default simulation settings.
     #[serde(default)]
     pub simulation: SimulationSpec,
+    /// How the servo torques behind eq. (4.46) are derived.
+    #[serde(default)]
+    pub power: FishPower,
+}
+
+/// The statics eqs. (4.36)–(4.45) leave open (`[power]` of a stiffness-fish file; unknown keys
+/// are errors).
+///
+/// ```toml
+/// [power]
+/// plate_inertia_in_torque = true   # false: the printed statics of link 1 (eq. 4.44)
+/// torque_angle = "virtual-work"    # or "printed": sin(φ₁ + φ₃) of eq. (4.38)
+/// ```
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(deny_unknown_fields)]
+pub struct FishPower {
+    /// Whether the plate's own inertia (m₁, its yaw inertia) loads the servos: `true` takes
+    /// the dynamics' joint torque on the plate as it is; `false` subtracts the plate's
+    /// inertial moment about the pivot, as the moment balance of eq. (4.44) (fluid force,
+    /// cantilever loads and coupler forces only) has it.
+    #[serde(default = "yes")]
+    pub plate_inertia_in_torque: bool,
+    /// How coupler forces become servo torques: `"virtual-work"` (`τ·φ̇ = F·v_C`) or
+    /// `"printed"` (eqs. 4.38, 4.41 as printed).
+    #[serde(default)]
+    pub torque_angle: TorqueAngleSpec,
+}
+
+fn yes() -> bool {
+    true
+}
+
+impl Default for FishPower {
+    fn default() -> Self {
+        Self {
+            plate_inertia_in_torque: true,
+            torque_angle: TorqueAngleSpec::VirtualWork,
+        }
+    }
+}
+
+/// `torque_angle` of [`FishPower`].
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum TorqueAngleSpec {
+    /// `"virtual-work"`: `τᵢ = F_ri d₁ sin(φ_coupler − φ_crank)`.
+    #[default]
+    VirtualWork,
+    /// `"printed"`: `τ₁ = F_r1 d₁ sin(φ₁ + φ₃)` (eq. 4.38), `τ₂` of eq. (4.41).
+    Printed,
+}
+
+impl From<TorqueAngleSpec> for TorqueAngle {
+    fn from(s: TorqueAngleSpec) -> Self {
+        match s {
+            TorqueAngleSpec::VirtualWork => TorqueAngle::VirtualWork,
+            TorqueAngleSpec::Printed => TorqueAngle::Printed,
+        }
+    }
+}
+
+/// Servo power with the plate's own inertia taken out of the torque on its joint (the
+/// printed statics of eq. 4.44), sampled at every output sample of a run: register
+/// [`StaticPowerProbe::observer`] on the simulator before the run, then
+/// [`StaticPowerProbe::apply`] the result to its trajectory (power series and the work and
+/// electrical-energy quadratures, re-integrated by the trapezoid rule over the samples).
+#[derive(Clone, Debug)]
+pub struct StaticPowerProbe {
+    body: usize,
+    mass: f64,
+    inertia: f64,
+    actuator: Actuator,
+    /// `(t, mechanical W, electrical W)` per sample seen.
+    samples: Arc<Mutex<Vec<[f64; 3]>>>,
+}
+
+impl StaticPowerProbe {
+    /// A probe for the first actuator of `model` that subtracts `share` (0 or 1) of the driven
+    /// body's rigid inertia; `None` for a model without actuators.
+    pub fn new(model: &RobotModel, share: f64) -> Option<Self> {
+        let actuator = *model.actuators.first()?;
+        let b = &model.dynamics.model().bodies[actuator.body];
+        Some(Self {
+            body: actuator.body,
+            mass: share * b.mass,
+            inertia: share * b.inertia,
+            actuator,
+            samples: Arc::new(Mutex::new(Vec::new())),
+        })
+    }
+
+    /// Mechanical (eq. 4.46) and electrical power at one observation, W.
+    pub fn powers(&self, o: &Observation<'_>) -> (f64, f64) {
+        let st = &o.bodies()[self.body];
+        let tau = o.joint_torques()[self.body];
+        let rel = [st.r[0] - st.p[0], st.r[1] - st.p[1]];
+        // The plate's inertial moment about its pivot: I α + (r − p) × m r̈.
+        let inertial =
+            self.inertia * st.alpha + self.mass * (rel[0] * st.rdd[1] - rel[1] * st.rdd[0]);
+        let motors = self
+            .actuator
+            .transmission
+            .motors(st.theta, st.theta_d, tau - inertial);
+        let mut pm = 0.0;
+        let mut pe = 0.0;
+        for (t, w) in motors {
+            pm += (t * w).abs(); // eq. (4.46)
+            pe += self.actuator.servo.electrical_power(t, w);
+        }
+        (pm, pe)
+    }
+
+    /// The observer to register on the simulator (it records into this probe).
+    pub fn observer(&self) -> Box<dyn Observer + Send> {
+        Box::new(self.clone())
+    }
+
+    /// Replace `tr`'s power series and its work and electrical-energy quadratures (columns 0
+    /// and 1) by the probe's, at the samples the probe saw (matched by time); the samples it
+    /// did not see keep the engine's power.
+    pub fn apply(&self, tr: &mut Trajectory) {
+        let seen = self.samples.lock().map(|s| s.clone()).unwrap_or_default();
+        let mut j = 0;
+        for k in 0..tr.t.len() {
+            let t = tr.t[k];
+            while j < seen.len() && seen[j][0] < t - 1e-9 {
+                j += 1;
+            }
+            if j < seen.len() && (seen[j][0] - t).abs() <= 1e-9 {
+                tr.power[k] = seen[j][1];
+                tr.electrical_power[k] = seen[j][2];
+            }
+        }
+        for k in 1..tr.t.len() {
+            let dt = tr.t[k] - tr.t[k - 1];
+            tr.quad[k][0] = tr.quad[k - 1][0] + 0.5 * (tr.power[k - 1] + tr.power[k]) * dt;
+            tr.quad[k][1] = tr.quad[k - 1][1]
+                + 0.5 * (tr.electrical_power[k - 1] + tr.electrical_power[k]) * dt;
+        }
+    }
+}
+
+impl Observer for StaticPowerProbe {
+    fn observe(&mut self, o: &Observation<'_>) -> Flow {
+        let (pm, pe) = self.powers(o);
+        if let Ok(mut s) = self.samples.lock() {
+            s.push([o.time(), pm, pe]);
+        }
+        Flow::Continue
+    }
 }
 
 fn stroke_gait() -> GaitSpec {
@@ -293,9 +451,22 @@ impl FishFile {
         check_gait(&self.gait, &[GaitKind::Stroke], STROKE_ONLY)
     }
 
-    /// The five-bar (open cranks, eq. 4.13).
+    /// The five-bar (open cranks, eq. 4.13) with the file's torque convention.
     pub fn five_bar(&self) -> FiveBar {
-        self.mechanism.five_bar(CROSSED)
+        FiveBar {
+            torque_angle: self.power.torque_angle.into(),
+            ..self.mechanism.five_bar(CROSSED)
+        }
+    }
+
+    /// The probe that takes the plate's inertia out of the servo power, when the file's
+    /// `[power]` says so (`plate_inertia_in_torque = false`) and `model` is this file's.
+    pub fn power_probe(&self, model: &RobotModel) -> Option<StaticPowerProbe> {
+        if self.power.plate_inertia_in_torque {
+            None
+        } else {
+            StaticPowerProbe::new(model, 1.0)
+        }
     }
 
     /// The servo's electrical model.
@@ -421,7 +592,7 @@ impl FishFile {
             body: plate,
             servo,
             transmission: Transmission::Slider {
-                mechanism: self.mechanism.five_bar(CROSSED),
+                mechanism: self.five_bar(),
                 pivot: self.mechanism.pivot(),
                 radius: d0,
             },

@@ -32,7 +32,7 @@ pub mod spec;
 pub use bistable::BistableFile;
 pub use chain::build;
 pub use error::RobotError;
-pub use fish::FishFile;
+pub use fish::{FishFile, FishPower, StaticPowerProbe, TorqueAngleSpec};
 pub use gait::{GaitKind, GaitSpec};
 pub use model::{BuildOptions, RobotModel};
 pub use rigid_tail::RigidTailFile;

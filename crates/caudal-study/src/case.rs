@@ -3,7 +3,10 @@
 
 use caudal_core::{summarize, MetricInputs, Simulator, Summary, Trajectory};
 use caudal_robots::spec::JointModel;
-use caudal_robots::{build, BuildOptions, GaitSpec, Robot, RobotError, RobotFile, RobotModel};
+use caudal_robots::{
+    build, BuildOptions, FishFile, GaitSpec, Robot, RobotError, RobotFile, RobotModel,
+    StaticPowerProbe,
+};
 
 pub use crate::error::StudyError;
 
@@ -44,6 +47,32 @@ impl Case {
     }
 }
 
+/// Most beat cycles a case may be asked to swim (`duration_cycles`).
+pub const MAX_CYCLES: f64 = 100_000.0;
+
+/// The duration of `cycles` beat periods at `frequency_hz`: `cycles / f`, s. A fixed number of
+/// cycles instead of fixed seconds gives every frequency the same number of beats to reach its
+/// steady swim (12 s hold 12 beats at 1 Hz but 48 at 4 Hz). `field` names the setting in errors;
+/// `cycles` must lie in `[2, MAX_CYCLES]` (a steady summary needs whole beats) and `f` be
+/// positive and finite.
+pub fn cycles_duration(field: &str, cycles: f64, frequency_hz: f64) -> Result<f64, StudyError> {
+    if !(cycles.is_finite() && (2.0..=MAX_CYCLES).contains(&cycles)) {
+        return Err(StudyError::field(
+            field,
+            cycles,
+            format!("2 ≤ {field} ≤ {MAX_CYCLES} beat cycles"),
+        ));
+    }
+    if !(frequency_hz.is_finite() && frequency_hz > 0.0) {
+        return Err(StudyError::field(
+            "frequency_hz",
+            frequency_hz,
+            format!("a positive beat frequency (needed to turn {field} into seconds)"),
+        ));
+    }
+    Ok(cycles / frequency_hz)
+}
+
 /// Results of one case.
 #[derive(Clone, Debug)]
 pub struct CaseOutput {
@@ -66,13 +95,15 @@ pub struct CaseOutput {
 /// Run one case of a chain robot (the tadpole).
 pub fn run_case(file: &RobotFile, case: &Case) -> Result<CaseOutput, StudyError> {
     let m = build(file, &options(case))?;
-    run_model(m, case, 0.5 * file.head.length_m)
+    run_model(m, case, 0.5 * file.head.length_m, None)
 }
 
 /// Run one case of any robot; the case's gait replaces the file's.
 pub fn run_robot(robot: &Robot, case: &Case) -> Result<CaseOutput, StudyError> {
     let m = robot.build(&options(case))?;
-    run_model(m, case, 0.5 * robot.head_length())
+    // The stiffness fish's `[power]` may take the plate's inertia out of the servo power.
+    let probe = robot.get::<FishFile>().and_then(|f| f.power_probe(&m));
+    run_model(m, case, 0.5 * robot.head_length(), probe)
 }
 
 fn options(case: &Case) -> BuildOptions {
@@ -84,7 +115,12 @@ fn options(case: &Case) -> BuildOptions {
     }
 }
 
-fn run_model(m: RobotModel, case: &Case, head_half_length: f64) -> Result<CaseOutput, StudyError> {
+fn run_model(
+    m: RobotModel,
+    case: &Case,
+    head_half_length: f64,
+    probe: Option<StaticPowerProbe>,
+) -> Result<CaseOutput, StudyError> {
     let mut opt = m.sim.clone();
     if let Some(d) = case.duration_s {
         opt.duration = d;
@@ -116,7 +152,13 @@ fn run_model(m: RobotModel, case: &Case, head_half_length: f64) -> Result<CaseOu
         .map(|b| b.name.clone())
         .collect();
     let mut sim = Simulator::new(m.dynamics, m.gait, m.actuators).map_err(RobotError::from)?;
-    let trajectory = sim.run(&m.q0, &m.v0, &opt)?;
+    if let Some(p) = &probe {
+        sim.add_observer(p.observer());
+    }
+    let mut trajectory = sim.run(&m.q0, &m.v0, &opt)?;
+    if let Some(p) = &probe {
+        p.apply(&mut trajectory);
+    }
     let summary = summarize(&trajectory, &inputs).ok_or(StudyError::TooShort {
         duration: opt.duration,
         period,

@@ -21,6 +21,7 @@ pub mod tadpole;
 pub use case::{run_case, run_robot, Case, CaseOutput};
 pub use error::StudyError;
 pub use modulation::{
-    run_protocol, run_study, stiffness_rule, ModulationStudy, Phase, ProtocolOptions,
-    ProtocolResult, RuleResult,
+    run_protocol, run_study, stiffness_rule, stiffness_rule_with, ModulationStudy, Phase,
+    ProtocolOptions, ProtocolResult, RuleResult,
 };
+pub use study::PowerModel;

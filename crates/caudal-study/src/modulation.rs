@@ -6,6 +6,8 @@
 //!   servos, eq. 4.46) give the performance indicator
 //!   `δ_IND = c₁ V/V_max + (1 − c₁) CoT_min/CoT` (eq. 4.47, `c₂ = 1 − c₁`, normalised over this
 //!   `(A, f)`'s grid, as Fig. 4.17 is), and `L_ss = argmax δ_IND` (eq. 4.48, Fig. 4.18).
+//!   [`stiffness_rule_with`] takes the power model of the CoT (`rule_power` in a study file:
+//!   the servos' electrical power instead of eq. 4.46) and is what a study runs.
 //! - [`run_protocol`]: the online-modulation test of Fig. 4.20(a): the fish starts at rest and
 //!   swims a sequence of phases, each a distance at its own frequency and free length; total
 //!   time and energy are the two bars of Fig. 4.21.
@@ -18,7 +20,8 @@
 //! unchanged. Every simulation is a pure function of its inputs and the sweeps run on rayon,
 //! so the results do not depend on the thread count.
 
-use crate::case::{run_robot, Case, StudyError};
+use crate::case::{cycles_duration, run_robot, Case, StudyError};
+use crate::study::PowerModel;
 use caudal_core::{SimOptions, Simulator, Stroke};
 use caudal_robots::{BuildOptions, FishFile, GaitKind, GaitSpec, Robot, RobotError};
 use rayon::prelude::*;
@@ -204,6 +207,28 @@ pub fn stiffness_rule(
     c1: f64,
     duration_s: f64,
 ) -> Result<RuleResult, StudyError> {
+    stiffness_rule_with(
+        fish,
+        amplitude_deg,
+        frequency_hz,
+        ls_grid_m,
+        c1,
+        duration_s,
+        PowerModel::Mechanical,
+    )
+}
+
+/// [`stiffness_rule`] with the CoT of power model `power` (mechanical, eq. 4.46, or the servos'
+/// electrical power).
+pub fn stiffness_rule_with(
+    fish: &FishFile,
+    amplitude_deg: f64,
+    frequency_hz: f64,
+    ls_grid_m: &[f64],
+    c1: f64,
+    duration_s: f64,
+    power: PowerModel,
+) -> Result<RuleResult, StudyError> {
     rule_with_progress(
         fish,
         amplitude_deg,
@@ -211,10 +236,12 @@ pub fn stiffness_rule(
         ls_grid_m,
         c1,
         duration_s,
+        power,
         &|| {},
     )
 }
 
+#[allow(clippy::too_many_arguments)] // the rule's inputs and a progress tick
 fn rule_with_progress(
     fish: &FishFile,
     amplitude_deg: f64,
@@ -222,6 +249,7 @@ fn rule_with_progress(
     ls_grid_m: &[f64],
     c1: f64,
     duration_s: f64,
+    power: PowerModel,
     tick: &(dyn Fn() + Sync),
 ) -> Result<RuleResult, StudyError> {
     if !(0.0..=1.0).contains(&c1) {
@@ -248,7 +276,11 @@ fn rule_with_progress(
             let robot = Robot::new(with_free_length(fish, ls));
             let r = run_robot(&robot, &case).map(|o| {
                 let s = &o.summary;
-                (s.speed, s.cot_specific.unwrap_or(f64::INFINITY))
+                let cot = match power {
+                    PowerModel::Mechanical => s.cot_specific,
+                    PowerModel::Electrical => s.cot_electrical_specific,
+                };
+                (s.speed, cot.unwrap_or(f64::INFINITY))
             });
             tick();
             r
@@ -492,7 +524,14 @@ pub fn run_protocol(
             };
             let mut sim = Simulator::new(model.dynamics.clone(), stroke, model.actuators.clone())
                 .map_err(RobotError::from)?;
-            let tr = sim.run(&q, &v, &sim_opts)?;
+            let probe = fish.power_probe(&model);
+            if let Some(p) = &probe {
+                sim.add_observer(p.observer());
+            }
+            let mut tr = sim.run(&q, &v, &sim_opts)?;
+            if let Some(p) = &probe {
+                p.apply(&mut tr);
+            }
             let n = tr.t.len();
             if x0.is_nan() {
                 x0 = tr.x[0];
@@ -578,9 +617,9 @@ fn default_step_mm() -> f64 {
 fn default_c1() -> f64 {
     0.5
 }
-fn default_duration() -> f64 {
-    12.0
-}
+/// Duration of a rule simulation when a study sets neither `duration_s` nor
+/// `duration_cycles`, s.
+pub const DEFAULT_RULE_DURATION_S: f64 = 12.0;
 fn default_time_limit() -> f64 {
     120.0
 }
@@ -607,7 +646,8 @@ pub struct CaseSpec {
 /// amplitude_deg = 30.0
 /// rule_step_mm = 1.0     # grid of the rule: min..max free length of the robot file
 /// c1 = 0.5               # eq. (4.47), c2 = 1 - c1
-/// duration_s = 12.0      # each rule simulation
+/// duration_cycles = 40.0 # each rule simulation, in beats (or duration_s in seconds)
+/// rule_power = "mechanical"  # CoT of the rule: eq. (4.46), or "electrical"
 /// [[phase]]
 /// distance_m = 1.0
 /// frequency_hz = 1.5
@@ -637,9 +677,16 @@ pub struct ModulationStudy {
     /// Weight of speed in eq. (4.47).
     #[serde(default = "default_c1")]
     pub c1: f64,
-    /// Duration of each rule simulation, s.
-    #[serde(default = "default_duration")]
-    pub duration_s: f64,
+    /// Duration of each rule simulation, s (12 s if neither this nor `duration_cycles` is set).
+    #[serde(default)]
+    pub duration_s: Option<f64>,
+    /// Duration of each rule simulation in beat cycles of its frequency (`cycles / f` s);
+    /// excludes `duration_s`.
+    #[serde(default)]
+    pub duration_cycles: Option<f64>,
+    /// Which power the rule's CoT uses: `"mechanical"` (eq. 4.46, default) or `"electrical"`.
+    #[serde(default)]
+    pub rule_power: PowerModel,
     /// Time limit per phase, s.
     #[serde(default = "default_time_limit")]
     pub time_limit_s: f64,
@@ -758,7 +805,27 @@ impl ModulationStudy {
                 .iter()
                 .map(|p| p.frequency_hz)
                 .fold(f64::INFINITY, f64::min);
-            let d = self.duration_s;
+            if self.duration_s.is_some() && self.duration_cycles.is_some() {
+                return Err(StudyError::field(
+                    "duration_cycles",
+                    self.duration_cycles.unwrap_or(f64::NAN),
+                    "either duration_cycles (beat periods) or duration_s (seconds), not both",
+                ));
+            }
+            if let Some(c) = self.duration_cycles {
+                let longest = cycles_duration("duration_cycles", c, f_min)?;
+                if longest > 3600.0 {
+                    return Err(StudyError::field(
+                        "duration_cycles",
+                        c,
+                        format!(
+                            "at most {} cycles (3600 s at the lowest phase frequency)",
+                            3600.0 * f_min
+                        ),
+                    ));
+                }
+            }
+            let d = self.duration_s.unwrap_or(DEFAULT_RULE_DURATION_S);
             if !(d.is_finite() && d >= 2.0 / f_min && d <= 3600.0) {
                 return Err(field_err(
                     "duration_s",
@@ -835,6 +902,17 @@ impl ModulationStudy {
             }
         }
         Ok(())
+    }
+}
+
+impl ModulationStudy {
+    /// Duration of a rule simulation at `frequency_hz`, s: `duration_cycles / f` if set, else
+    /// `duration_s`, else [`DEFAULT_RULE_DURATION_S`].
+    pub fn rule_duration_s(&self, frequency_hz: f64) -> Result<f64, StudyError> {
+        match self.duration_cycles {
+            Some(c) => cycles_duration("duration_cycles", c, frequency_hz),
+            None => Ok(self.duration_s.unwrap_or(DEFAULT_RULE_DURATION_S)),
+        }
     }
 }
 
@@ -952,7 +1030,8 @@ pub fn run_study(
                     f,
                     &grid,
                     s.c1,
-                    s.duration_s,
+                    s.rule_duration_s(f)?,
+                    s.rule_power,
                     &tick,
                 )
             })

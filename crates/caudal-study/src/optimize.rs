@@ -22,9 +22,9 @@ pub struct Optimum {
     pub index: f64,
     /// Speed at the best point, m/s.
     pub speed: f64,
-    /// Mean actuator power at the best point, W.
+    /// Mean power at the best point (of the `[optimize]` power model), W.
     pub power: f64,
-    /// CoT (eq. 3.24) at the best point.
+    /// CoT (eq. 3.24) at the best point (of the same power model).
     pub cot: f64,
     /// The grid's best.
     pub grid_best: Vec<(String, f64)>,
@@ -64,7 +64,7 @@ pub fn group_optima(spec: &OptimizeSpec, rows: &[Row], k: usize) -> Vec<GroupOpt
         .into_iter()
         .filter_map(|v| {
             let group: Vec<Row> = rows.iter().filter(|r| r.values[k] == v).cloned().collect();
-            let norm = normalisation(spec.index, &group);
+            let norm = normalisation(spec, &group);
             let idx = |r: &Row| row_index(spec, norm, r);
             let best = group
                 .iter()
@@ -108,21 +108,22 @@ pub fn row_index(spec: &OptimizeSpec, norm: (f64, f64), r: &Row) -> f64 {
         spec.c2,
         norm,
         r.metric("speed_m_s"),
-        r.metric("mean_power_w"),
-        r.metric("cot"),
+        r.metric(spec.power.power_key()),
+        r.metric(spec.power.cot_key()),
     )
 }
 
-/// Normalisation over rows.
-pub fn normalisation(kind: IndexKind, rows: &[Row]) -> (f64, f64) {
+/// Normalisation over rows: the largest speed and the smallest power (or CoT) of `spec`'s
+/// power model.
+pub fn normalisation(spec: &OptimizeSpec, rows: &[Row]) -> (f64, f64) {
     let vmax = rows
         .iter()
         .map(|r| r.metric("speed_m_s"))
         .filter(|v| v.is_finite())
         .fold(0.0, f64::max);
-    let key = match kind {
-        IndexKind::SpeedPower => "mean_power_w",
-        IndexKind::SpeedCot => "cot",
+    let key = match spec.index {
+        IndexKind::SpeedPower => spec.power.power_key(),
+        IndexKind::SpeedCot => spec.power.cot_key(),
     };
     let emin = rows
         .iter()
@@ -190,8 +191,8 @@ impl CostFunction for Problem<'_> {
             self.spec.c2,
             self.norm,
             r.metric("speed_m_s"),
-            r.metric("mean_power_w"),
-            r.metric("cot"),
+            r.metric(self.spec.power.power_key()),
+            r.metric(self.spec.power.cot_key()),
         );
         // Outside the box costs more the farther out it is.
         let mut pen = 0.0;
@@ -220,7 +221,7 @@ pub fn optimize(
         let sub = out.map(|d| d.join(format!("normalise-{}", o.spec.name)));
         pool.extend(sweep(&o, sub.as_deref(), &|_, _| {})?);
     }
-    let norm = normalisation(spec.index, &pool);
+    let norm = normalisation(&spec, &pool);
     let idx = |r: &Row| row_index(&spec, norm, r);
     let best_row = rows
         .iter()
@@ -240,8 +241,8 @@ pub fn optimize(
         best: grid_best.clone(),
         index: grid_index,
         speed: best_row.metric("speed_m_s"),
-        power: best_row.metric("mean_power_w"),
-        cot: best_row.metric("cot"),
+        power: best_row.metric(spec.power.power_key()),
+        cot: best_row.metric(spec.power.cot_key()),
         grid_best: grid_best.clone(),
         grid_index,
         evaluations: rows.len(),
@@ -337,8 +338,8 @@ pub fn optimize(
                 .collect();
             result.index = d;
             result.speed = r.metric("speed_m_s");
-            result.power = r.metric("mean_power_w");
-            result.cot = r.metric("cot");
+            result.power = r.metric(spec.power.power_key());
+            result.cot = r.metric(spec.power.cot_key());
         }
     }
     Ok(result)

@@ -6,7 +6,10 @@
 //! (`gait.*`), `current_m_s` (`fluid.current_m_s`) and `duration_s` (`simulation.duration_s`),
 //! plus two derived keys: `fin.area_m2` (keeps the fin's area: `L2 = 2S/L − L1`, Sec. 3.6) and
 //! `undulating_joints` (rebuilds the tail with that many undulating joints at the same tail
-//! length, Sec. 3.5). Case `k` is a pure function of the study and `k` (row-major over the
+//! length, Sec. 3.5). `duration_cycles` (in `[set]` or as a parameter) runs each case for that
+//! many beat periods of its own frequency instead of fixed seconds (`duration_s = cycles / f`),
+//! so that low and high frequencies get the same number of beats to settle; it excludes
+//! `duration_s`. Case `k` is a pure function of the study and `k` (row-major over the
 //! parameters, the first slowest), so sweeps are deterministic, resumable and shardable.
 //! Top-level `thrust_test = true` clamps the head in every case; `joint_model = "servo"`
 //! puts speed-limited servos between the commands and the joints (or the mechanism).
@@ -23,7 +26,7 @@
 //! range = [20.0, 40.0, 5.0]   # start, stop (inclusive), step
 //! ```
 
-use crate::case::{run_robot, Case, StudyError};
+use crate::case::{cycles_duration, run_robot, Case, StudyError};
 use caudal_io::{Cell, CsvReader, CsvRecord, CsvSyntaxKind, CsvWriter};
 use caudal_robots::spec::JointModel;
 use caudal_robots::{robot_from_table, Robot, RobotError, RobotFile};
@@ -90,6 +93,36 @@ pub enum IndexKind {
     SpeedCot,
 }
 
+/// Which power a power index or CoT uses (`power` in `[optimize]`, `rule_power` in a
+/// modulation study).
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum PowerModel {
+    /// The mechanical servo power Σ|τᵢ φ̇ᵢ| (eqs. 3.26, 4.46), what the thesis's equations say.
+    #[default]
+    Mechanical,
+    /// The servos' electrical power (their DC model with idle current), what the thesis's
+    /// experiments measure; it keeps a part that does not vanish at low frequency.
+    Electrical,
+}
+
+impl PowerModel {
+    /// The results column of the mean power, W.
+    pub fn power_key(self) -> &'static str {
+        match self {
+            PowerModel::Mechanical => "mean_power_w",
+            PowerModel::Electrical => "electrical_power_w",
+        }
+    }
+    /// The results column of the (dimensionless, eq. 3.24) CoT.
+    pub fn cot_key(self) -> &'static str {
+        match self {
+            PowerModel::Mechanical => "cot",
+            PowerModel::Electrical => "cot_electrical",
+        }
+    }
+}
+
 /// Settings of `caudal optimize`.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -101,6 +134,10 @@ pub struct OptimizeSpec {
     pub c1: f64,
     /// Weight of power (or CoT).
     pub c2: f64,
+    /// Which power the index uses: `"mechanical"` (default, eqs. 3.26, 4.46) or
+    /// `"electrical"` (the servo model's).
+    #[serde(default)]
+    pub power: PowerModel,
     /// Refine the grid optimum with Nelder–Mead over the `range` parameters.
     #[serde(default = "yes")]
     pub refine: bool,
@@ -222,6 +259,9 @@ fn alias(name: &str) -> &str {
         other => other,
     }
 }
+
+/// The study key that runs each case for a number of beat cycles (see the module docs).
+pub const DURATION_CYCLES: &str = "duration_cycles";
 
 fn bad(field: &str, msg: impl Into<String>) -> StudyError {
     StudyError::field(field, "", msg)
@@ -356,6 +396,22 @@ impl Study {
                 ));
             }
         }
+        let has = |k: &str| spec.set.contains_key(k) || params.iter().any(|(n, _)| n == k);
+        if has(DURATION_CYCLES) && (has("duration_s") || has("simulation.duration_s")) {
+            return Err(bad(
+                DURATION_CYCLES,
+                "either duration_cycles (beat periods) or duration_s (seconds), not both",
+            ));
+        }
+        let cycle_values = spec.set.get(DURATION_CYCLES).into_iter().chain(
+            params
+                .iter()
+                .filter(|(n, _)| n == DURATION_CYCLES)
+                .flat_map(|(_, v)| v.iter()),
+        );
+        for &c in cycle_values {
+            cycles_duration(DURATION_CYCLES, c, 1.0)?;
+        }
         let s = Self {
             spec,
             robot_path,
@@ -400,6 +456,8 @@ impl Study {
         for (k, v) in &all {
             match k.as_str() {
                 "fin.area_m2" => area = Some(*v),
+                // A run length in beats, not a robot key: turned into seconds per case.
+                DURATION_CYCLES => {}
                 "undulating_joints" => undulating = Some(*v),
                 // The stiffness fish's free spring length in mm (Figs. 4.11, 4.14 axes).
                 "free_length_mm" => set_path(&mut t, "spring.free_length_m", *v * 1e-3)?,
@@ -485,6 +543,7 @@ impl Study {
             let mut c = Case::with_gait(robot.gait().clone());
             c.thrust_test = self.spec.thrust_test;
             c.joint_model = self.spec.joint_model;
+            c.duration_s = self.case_duration(named, c.gait.frequency_hz)?;
             run_robot(&robot, &c)
         });
         let wall_time_s = t0.elapsed().as_secs_f64();
@@ -507,6 +566,25 @@ impl Study {
                 error: Some(e.to_string()),
             },
         }
+    }
+
+    /// The duration of a case with parameter values `named` at beat frequency `frequency_hz`
+    /// when the study sets `duration_cycles` (a parameter's value before `[set]`'s): `cycles /
+    /// f`, s; `None` (the robot file's `simulation.duration_s`, or the study's `duration_s`)
+    /// otherwise.
+    pub fn case_duration(
+        &self,
+        named: &[(String, f64)],
+        frequency_hz: f64,
+    ) -> Result<Option<f64>, StudyError> {
+        let cycles = named
+            .iter()
+            .find(|(n, _)| n == DURATION_CYCLES)
+            .map(|(_, v)| *v)
+            .or_else(|| self.spec.set.get(DURATION_CYCLES).copied());
+        cycles
+            .map(|c| cycles_duration(DURATION_CYCLES, c, frequency_hz))
+            .transpose()
     }
 
     /// Run case `k`.

@@ -324,6 +324,7 @@ mod servo_tests {
             phi2_min: -77f64.to_radians(),
             phi2_max: f64::INFINITY,
             crossed: true,
+            torque_angle: crate::mechanism::TorqueAngle::VirtualWork,
         };
         let servo = Servo {
             stall_torque: 5.0,
