@@ -132,8 +132,10 @@ fn printed_torque_angle_changes_the_power() {
 }
 
 fn with_power(extra: &str) -> Result<caudal_robots::Robot, caudal_robots::RobotError> {
-    let text = std::fs::read_to_string(path()).expect("read") + "\n[power]\n" + extra + "\n";
-    let t: toml::Table = toml::from_str(&text).expect("toml");
+    let text = std::fs::read_to_string(path()).expect("read");
+    let mut t: toml::Table = toml::from_str(&text).expect("toml");
+    let power: toml::Table = toml::from_str(extra).expect("toml");
+    t.insert("power".into(), toml::Value::Table(power));
     robot_from_table(t, &path())
 }
 
@@ -148,4 +150,21 @@ fn power_option_names_are_validated() {
     assert!(e.to_string().contains("virtual-work"), "{e}");
     let e = with_power("plate_inertia = false").expect_err("unknown key");
     assert!(e.to_string().contains("plate_inertia"), "{e}");
+}
+
+#[test]
+fn without_water_and_fin_the_static_torque_is_the_plates_inertia_alone() {
+    // Nothing but its own inertia loads the plate: the dynamics' joint torque is all inertia,
+    // so the statics without it (eq. 4.44 with no fluid and no cantilever load) need no power.
+    let mut f = fish();
+    f.fluid.density_kg_m3 = 0.0;
+    f.fin.mass_kg = 1e-9;
+    f.power.plate_inertia_in_torque = false;
+    let m = model(&f);
+    let probe = f.power_probe(&m).expect("probe");
+    let (tr, patched) = run(m, &probe);
+    let n = tr.t.len() - 1;
+    let (with, without) = (tr.quad[n][0], patched.quad[n][0]);
+    assert!(with > 0.0);
+    assert!(without < 1e-3 * with, "{without} J left of {with} J");
 }

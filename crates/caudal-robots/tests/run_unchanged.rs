@@ -5,7 +5,9 @@
 //! the engine before issue 12 produced them (same code as `digest` below) — except the
 //! stiffness fish's line, regenerated in issue 13 (item 6), whose consistent start changed it on
 //! purpose: its gait starts with the joints moving, and the head now takes the impulsive
-//! response instead of starting at rest (the other robots start from rest and are unchanged).
+//! response instead of starting at rest (the other robots start from rest and are unchanged);
+//! and again in issue 14 (item 1), whose recalibrated head drag area (0.0150 → 0.0393 m², the
+//! reading that fits chapter 4 best) changes that robot on purpose.
 //! `CAUDAL_PRINT_DIGESTS=1 cargo test --release -p caudal-robots --test run_unchanged --
 //! --nocapture` prints the digests of the code as it is.
 
