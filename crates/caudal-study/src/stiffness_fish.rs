@@ -590,8 +590,13 @@ pub fn score(v: &FishValidation, fig_4_10_amplitude: Option<f64>) -> Score {
         let e30 = (v30 - FIG_4_10_SPEED) / FIG_4_10_SPEED;
         let e40 = (v40 - FIG_4_10_SPEED) / FIG_4_10_SPEED;
         let (a, e) = match fig_4_10_amplitude {
-            Some(a) if a == 30.0 => (30.0, e30),
-            Some(_) => (40.0, e40),
+            Some(a) => {
+                if a == 30.0 {
+                    (30.0, e30)
+                } else {
+                    (40.0, e40)
+                }
+            }
             None if e30.abs() <= e40.abs() => (30.0, e30),
             None => (40.0, e40),
         };
