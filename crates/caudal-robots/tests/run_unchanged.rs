@@ -6,8 +6,10 @@
 //! stiffness fish's line, regenerated in issue 13 (item 6), whose consistent start changed it on
 //! purpose: its gait starts with the joints moving, and the head now takes the impulsive
 //! response instead of starting at rest (the other robots start from rest and are unchanged);
-//! and the two bistable fish's lines, regenerated in issue 14 (item 3), whose spine end is now
-//! held by an exact constraint instead of a penalty spring (and integrated at rtol 0.05).
+//! and again in issue 14 (item 1), whose recalibrated head drag area (0.0150 → 0.0393 m², the
+//! reading that fits chapter 4 best) changes that robot on purpose; and the two bistable fish's
+//! lines, regenerated in issue 14 (item 3), whose spine end is now held by a constraint
+//! instead of a penalty spring (and integrated at rtol 0.02).
 //! `CAUDAL_PRINT_DIGESTS=1 cargo test --release -p caudal-robots --test run_unchanged --
 //! --nocapture` prints the digests of the code as it is.
 
