@@ -41,8 +41,12 @@ fn run(f: &BistableFile, kind: GaitKind, joint_model: JointModel) -> Summary {
         body_length: m.body_length,
         clamped: false,
     };
+    // Tighter than the robot file's rtol 0.02 (speeds within 0.7 %): the test compares two
+    // drives, not two integration errors.
     let opt = SimOptions {
         duration: 3.0,
+        rtol: 1e-4,
+        atol: 1e-6,
         ..m.sim.clone()
     };
     let mut sim = Simulator::new(m.dynamics, m.gait, m.actuators).expect("sim");
