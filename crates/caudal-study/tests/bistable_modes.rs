@@ -1,8 +1,8 @@
 //! The spine of the bistable fish driven hard on a short-radius monostable arc (γ = 6 cm,
-//! a = 60°, 3.5 Hz) has two periodic states, and the start-up selects one: a 1 s ramp ends in
-//! the S-shaped second mode (the spine's root swings widely, the fin tip hardly), a 3 s ramp in
-//! the first mode that swims. Found as the "collapse" of the γ = 6 cm study at 3.5–4 Hz; the
-//! study now ramps over 3 s (studies/bistable-fish-monostable.toml).
+//! a = 60°, 3.5 Hz). With the penalty pin it had two periodic states and the start-up selected
+//! one (a 1 s ramp ended in the S-shaped second mode, a 3 s ramp swam: the "collapse" of the
+//! γ = 6 cm study at 3.5–4 Hz, which then ramped over 3 s). Since issue 14 the pin is a
+//! compliant constraint and both start-ups end in the S-mode, which hardly swims.
 
 use caudal_robots::{load_robot, BistableFile, GaitKind};
 use caudal_study::{run_robot, Case};
@@ -42,16 +42,24 @@ fn last_second(ramp_s: f64) -> (f64, f64, f64) {
 }
 
 #[test]
-fn short_start_up_locks_the_spine_in_its_second_mode_a_slow_one_swims() {
+fn the_start_up_no_longer_selects_the_state() {
+    // With the penalty pin (before issue 14) a 1 s ramp locked the spine in its S-shaped second
+    // mode and a 3 s ramp swam; with the pin as a compliant constraint both start-ups end in
+    // the same state, the S-mode that hardly swims (about −0.05 m/s): the 3-s escape came from
+    // the penalty spring's own dynamics.
     let (tip_fast, root_fast, u_fast) = last_second(1.0);
     let (tip_slow, root_slow, u_slow) = last_second(3.0);
+    let close = |a: f64, b: f64| (a - b).abs() < 0.05 * a.abs().max(b.abs());
     assert!(
-        root_fast > 3.0 * root_slow,
-        "S-mode: spine root swings {root_fast} vs {root_slow} rad"
+        close(root_fast, root_slow),
+        "spine root swings {root_fast} vs {root_slow} rad"
     );
     assert!(
-        tip_fast < 0.5 * tip_slow,
+        close(tip_fast, tip_slow),
         "fin tip swings {tip_fast} vs {tip_slow} m"
     );
-    assert!(u_slow > 3.0 * u_fast, "speed {u_slow} vs {u_fast} m/s");
+    assert!(
+        (u_fast - u_slow).abs() < 0.02 && u_slow.abs() < 0.1,
+        "speed {u_fast} vs {u_slow} m/s"
+    );
 }
