@@ -95,6 +95,15 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
+/// `x += Σ_r w_r Y_r` for the rows `Y_r` (length `nd`) of `y`.
+fn add_rows(x: &mut [f64], y: &[f64], w: &[f64], nd: usize) {
+    for (r, &wr) in w.iter().enumerate() {
+        for (a, yr) in x.iter_mut().zip(&y[r * nd..(r + 1) * nd]) {
+            *a += wr * yr;
+        }
+    }
+}
+
 /// Relative regularisation of the Schur complement: where a pin loses its hold (a straight
 /// chain clamped at one end cannot move its other end along itself, so `J`'s axial row
 /// vanishes), `S + ε I` with `ε = REGULARIZATION · max diag S` keeps the multiplier finite, as
@@ -183,12 +192,7 @@ impl Dynamics {
             c.lambda[r] = c.gamma[r] - dot(&c.j[r * nd..(r + 1) * nd], qdd);
         }
         lu_solve(&c.s, &c.piv, n, &mut c.lambda[..n]);
-        for r in 0..n {
-            let l = c.lambda[r];
-            for (a, y) in qdd.iter_mut().zip(&c.y[r * nd..(r + 1) * nd]) {
-                *a += l * y;
-            }
-        }
+        add_rows(qdd, &c.y, &c.lambda[..n], nd);
         if !self.con.applied {
             self.con.applied = true;
             for i in 0..self.con.tethers.len() {
@@ -287,12 +291,7 @@ impl Dynamics {
         }
         let (_, mu) = c.lambda.split_at_mut(n);
         lu_solve(&c.ws, &c.wpiv, n, mu);
-        for r in 0..n {
-            let m = mu[r];
-            for (a, y) in x.iter_mut().zip(&c.wy[r * nd..(r + 1) * nd]) {
-                *a += m * y;
-            }
-        }
+        add_rows(x, &c.wy, mu, nd);
     }
 
     /// The velocity change that makes `ḋ = 0` for every exact tether with the least kinetic
@@ -310,11 +309,7 @@ impl Dynamics {
         }
         let (_, mu) = c.lambda.split_at_mut(n);
         lu_solve(&c.s, &c.piv, n, mu);
-        for r in 0..n {
-            for (a, y) in v.iter_mut().zip(&c.y[r * nd..(r + 1) * nd]) {
-                *a += mu[r] * y;
-            }
-        }
+        add_rows(v, &c.y, mu, nd);
         true
     }
 }

@@ -1197,14 +1197,20 @@ impl Dynamics {
     /// current) at the current kinematics, J: the energy of the power balance
     /// ([`Dynamics::balance_power`]).
     pub fn relative_kinetic_energy(&self) -> f64 {
+        self.kinetic_energy_in(self.model.current)
+    }
+
+    /// Kinetic energy with the rigid-body velocities taken relative to `frame` (the added mass
+    /// always moves relative to the water).
+    fn kinetic_energy_in(&self, frame: V2) -> f64 {
         let cur = self.model.current;
         self.model
             .bodies
             .iter()
             .zip(&self.state)
             .map(|(b, s)| {
-                let v = sub(s.rd, cur);
-                let u = rot_t(s.c, s.s, v);
+                let v = sub(s.rd, frame);
+                let u = rot_t(s.c, s.s, sub(s.rd, cur));
                 0.5 * b.mass * (v[0] * v[0] + v[1] * v[1])
                     + 0.5 * (b.inertia + b.fluid.added_yaw) * s.omega * s.omega
                     + 0.5 * (b.fluid.added_x * u[0] * u[0] + b.fluid.added_y * u[1] * u[1])
@@ -1246,19 +1252,7 @@ impl Dynamics {
 
     /// Total kinetic energy (rigid and added mass) at the current kinematics, J.
     pub fn kinetic_energy(&self) -> f64 {
-        let cur = self.model.current;
-        self.model
-            .bodies
-            .iter()
-            .zip(&self.state)
-            .map(|(b, s)| {
-                let v = s.rd;
-                let u = rot_t(s.c, s.s, sub(v, cur));
-                0.5 * b.mass * (v[0] * v[0] + v[1] * v[1])
-                    + 0.5 * (b.inertia + b.fluid.added_yaw) * s.omega * s.omega
-                    + 0.5 * (b.fluid.added_x * u[0] * u[0] + b.fluid.added_y * u[1] * u[1])
-            })
-            .sum()
+        self.kinetic_energy_in([0.0; 2])
     }
 
     /// Elastic energy stored in the springs, J.
