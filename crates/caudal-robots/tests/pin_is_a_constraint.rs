@@ -136,3 +136,97 @@ fn a_compliant_pin_gives_like_the_spring_of_its_stiffness() {
     );
     assert!(3 * s_con.steps < s_pen.steps, "{s_con:?} against {s_pen:?}");
 }
+
+/// A probe in place of the integrator: at every step it solves one right-hand side with the
+/// prepared stage matrix (a linearly implicit Euler step), evaluates the model at the step's
+/// end as a Rosenbrock stage does, and solves the same right-hand side again.
+struct StageProbe {
+    worst: std::sync::Arc<std::sync::Mutex<f64>>,
+    k: Vec<f64>,
+    ys: Vec<f64>,
+}
+
+impl caudal_core::sim::method::Method for StageProbe {
+    fn name(&self) -> &'static str {
+        "stage-probe"
+    }
+    fn order(&self) -> u32 {
+        1
+    }
+    fn error_order(&self) -> u32 {
+        2
+    }
+    fn stage_gamma(&self) -> Option<f64> {
+        Some(0.4)
+    }
+    fn resize(&mut self, n: usize) {
+        self.k = vec![0.0; n];
+        self.ys = vec![0.0; n];
+    }
+    fn attempt(
+        &mut self,
+        sys: &mut dyn caudal_core::sim::method::StageSystem,
+        t: f64,
+        h: f64,
+        y: &[f64],
+        y1: &mut [f64],
+        _tol: caudal_core::sim::method::Tolerance,
+    ) -> Result<f64, caudal_core::SimError> {
+        let gh = 0.4 * h;
+        let r: Vec<f64> = sys.f().iter().map(|f| gh * f).collect();
+        self.k.copy_from_slice(&r);
+        sys.stage_solve(&mut self.k, gh);
+        let first = self.k.clone();
+        for ((s, a), k) in self.ys.iter_mut().zip(y).zip(&first) {
+            *s = a + k / 0.4;
+        }
+        let ys = self.ys.clone();
+        sys.eval(t + h, &ys, None)?;
+        self.k.copy_from_slice(&r);
+        sys.stage_solve(&mut self.k, gh);
+        let mut worst = self.worst.lock().expect("probe record");
+        for (a, b) in first.iter().zip(&self.k) {
+            *worst = worst.max((a - b).abs() / a.abs().max(1e-12));
+        }
+        y1.copy_from_slice(&ys);
+        Ok(0.0)
+    }
+}
+
+/// Regression: the stage solve read the constraint rows `J` of the latest evaluation, so each
+/// stage of a Rosenbrock-W step had its own matrix (the method assumes one W per step), and
+/// the bistable fish took a third more steps for less accuracy.
+#[test]
+fn the_stage_matrix_is_the_same_for_every_stage_of_a_step() {
+    let f = fish("hold = \"constraint\"\nstiffness_n_m = 2e5");
+    let mut gait = f.gait.clone();
+    gait.kind = GaitKind::Bistable;
+    gait.delta_l_m = 0.02;
+    let m = f
+        .build(&BuildOptions {
+            gait,
+            thrust_test: false,
+            current_m_s: None,
+            joint_model: None,
+        })
+        .expect("build");
+    let mut opt = m.sim.clone();
+    opt.fixed_step = Some(1e-4);
+    let mut sim = Simulator::new(m.dynamics, m.gait, m.actuators).expect("sim");
+    let worst = std::sync::Arc::new(std::sync::Mutex::new(0.0));
+    sim.set_method(Box::new(StageProbe {
+        worst: worst.clone(),
+        k: Vec::new(),
+        ys: Vec::new(),
+    }));
+    sim.reset(&m.q0, &m.v0, &opt).expect("reset");
+    for _ in 0..50 {
+        sim.step().expect("step");
+    }
+    assert_eq!(sim.method().name(), "stage-probe");
+    let worst = *worst.lock().expect("probe record");
+    assert!(
+        worst == 0.0,
+        "the stage solve changed by {worst:e} after a stage evaluation"
+    );
+}

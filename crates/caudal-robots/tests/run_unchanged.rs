@@ -9,7 +9,8 @@
 //! and again in issue 14 (item 1), whose recalibrated head drag area (0.0150 → 0.0393 m², the
 //! reading that fits chapter 4 best) changes that robot on purpose; and the two bistable fish's
 //! lines, regenerated in issue 14 (item 3), whose spine end is now held by a constraint
-//! instead of a penalty spring (and integrated at rtol 0.02).
+//! instead of a penalty spring (and integrated at rtol 0.02), and again when the stage solve
+//! kept the constraint rows of the step's first stage for all its stages (one W per step).
 //! `CAUDAL_PRINT_DIGESTS=1 cargo test --release -p caudal-robots --test run_unchanged --
 //! --nocapture` prints the digests of the code as it is.
 

@@ -29,6 +29,13 @@ pub(crate) struct Constraints {
     weps: Vec<f64>,
     /// `J` (rows × nd, row-major).
     j: Vec<f64>,
+    /// `J̇` (rows × nd): the bias accelerations' `∂(J̇q̇)/∂q̇ = 2J̇` enters the stage rows.
+    jd: Vec<f64>,
+    /// The stage solve's rows `J + 2γh J̇ / (1 + 2ωγh + ω²γ²h²)` (rows × nd).
+    b: Vec<f64>,
+    /// `J` and `J̇` at the step's first stage: one stage matrix for all stages.
+    wj: Vec<f64>,
+    wjd: Vec<f64>,
     /// `γ` per row.
     gamma: Vec<f64>,
     /// `ḋ` per row.
@@ -70,6 +77,10 @@ impl Constraints {
         }
         let n = c.rows();
         c.j = vec![0.0; n * nd];
+        c.jd = vec![0.0; n * nd];
+        c.b = vec![0.0; n * nd];
+        c.wj = vec![0.0; n * nd];
+        c.wjd = vec![0.0; n * nd];
         c.gamma = vec![0.0; n];
         c.ddot = vec![0.0; n];
         c.offset = vec![0.0; n];
@@ -170,6 +181,7 @@ impl Dynamics {
                 let r = 2 * i + a;
                 for c in 0..nd {
                     self.con.j[r * nd + c] = self.tether_j[c][a];
+                    self.con.jd[r * nd + c] = self.tether_jd[c][a];
                 }
                 self.con.gamma[r] = at[a] - ap[a] - 2.0 * w * dd[a] - w * w * d[a];
                 self.con.ddot[r] = dd[a];
@@ -261,6 +273,8 @@ impl Dynamics {
         let nd = self.coords.len();
         let n = self.con.rows();
         let c = &mut self.con;
+        c.wj.copy_from_slice(&c.j);
+        c.wjd.copy_from_slice(&c.jd);
         c.wy.copy_from_slice(&c.j);
         for r in 0..n {
             lu_solve(
@@ -271,9 +285,15 @@ impl Dynamics {
             );
         }
         for (i, w) in c.rate.iter().enumerate() {
-            c.weps[i] = c.eps[i] / (1.0 + 2.0 * w * gh + w * w * gh * gh);
+            let s = 1.0 + 2.0 * w * gh + w * w * gh * gh;
+            c.weps[i] = c.eps[i] / s;
+            for r in 2 * i..2 * i + 2 {
+                for k in r * nd..(r + 1) * nd {
+                    c.b[k] = c.j[k] + 2.0 * gh * (1.0 + w * gh) * c.jd[k] / s;
+                }
+            }
         }
-        schur(&c.j, &c.wy, nd, &c.weps, &mut c.ws, &mut c.wpiv)
+        schur(&c.b, &c.wy, nd, &c.weps, &mut c.ws, &mut c.wpiv)
     }
 
     /// Project a stage solution: `x` (on entry `A⁻¹ b`) gains `A⁻¹ Jᵀ μ` so that its
@@ -284,10 +304,11 @@ impl Dynamics {
         let c = &mut self.con;
         for r in 0..n {
             let w = c.rate[r / 2];
-            let row = &c.j[r * nd..(r + 1) * nd];
-            let target =
-                (dot(row, rv) - gh * w * w * dot(row, rq)) / (1.0 + 2.0 * w * gh + w * w * gh * gh);
-            c.lambda[n + r] = target - dot(row, x);
+            let row = &c.wj[r * nd..(r + 1) * nd];
+            let jd = &c.wjd[r * nd..(r + 1) * nd];
+            let target = (dot(row, rv) - gh * w * w * dot(row, rq) - 2.0 * w * gh * dot(jd, rq))
+                / (1.0 + 2.0 * w * gh + w * w * gh * gh);
+            c.lambda[n + r] = target - dot(&c.b[r * nd..(r + 1) * nd], x);
         }
         let (_, mu) = c.lambda.split_at_mut(n);
         lu_solve(&c.ws, &c.wpiv, n, mu);

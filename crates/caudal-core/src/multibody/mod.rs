@@ -377,6 +377,8 @@ pub struct Dynamics {
     /// Per tether: the coordinates whose motion moves the point relative to the target.
     tether_path: Vec<Vec<usize>>,
     tether_j: Vec<V2>,
+    /// Time derivative of `tether_j`'s columns, `d/dt ∂(p − target)/∂q`.
+    tether_jd: Vec<V2>,
     /// Force of each tether on its body at the last assembly, world frame, N.
     tether_force: Vec<V2>,
     /// Whether any tether is a penalty spring (its `k JᵀJ`, `c JᵀJ` enter the stage matrix).
@@ -515,6 +517,7 @@ impl Dynamics {
             c_tether: vec![0.0; if model.tethers.is_empty() { 0 } else { nd * nd }],
             tether_path,
             tether_j: vec![[0.0; 2]; nd],
+            tether_jd: vec![[0.0; 2]; nd],
             tether_force: vec![[0.0; 2]; model.tethers.len()],
             penalized: tethered,
             con: constraint::Constraints::new(&holds, nd),
@@ -615,19 +618,22 @@ impl Dynamics {
         }
     }
 
-    /// `tether_j` ← the columns `∂(p − target)/∂q` of tether `k` (zero off its path).
+    /// `tether_j` ← the columns `∂(p − target)/∂q` of tether `k` (zero off its path), and
+    /// `tether_jd` ← their time derivatives.
     fn pin_jacobian(&mut self, k: usize, cmd: &[JointCommand]) {
         let t = self.model.tethers[k];
-        let (p, q, _, _) = self.tether_points(&t, cmd);
+        let (p, q, vp, vt) = self.tether_points(&t, cmd);
         self.tether_j.iter_mut().for_each(|j| *j = [0.0; 2]);
+        self.tether_jd.iter_mut().for_each(|j| *j = [0.0; 2]);
         for &c in &self.tether_path[k] {
             // Head x, y move point and target alike; yaw turns both about the head.
-            let about = match self.coords[c] {
-                Coord::Yaw => sub(p, q),
-                Coord::Joint(b) => sub(p, self.state[b].p),
+            let (about, rate) = match self.coords[c] {
+                Coord::Yaw => (sub(p, q), sub(vp, vt)),
+                Coord::Joint(b) => (sub(p, self.state[b].p), sub(vp, self.state[b].pd)),
                 _ => continue,
             };
             self.tether_j[c] = perp(about);
+            self.tether_jd[c] = perp(rate);
         }
     }
 
