@@ -1,6 +1,6 @@
 //! The damping and stiffness the engine puts into the implicit stage matrix `M + aC + bK`
-//! against central finite differences of the loads they linearise: the fluid damping against
-//! the projected fluid loads, the joints' `k`, `c` against their torques, the tethers' `k JᵀJ`,
+//! against central finite differences of the loads they linearise: the damping against the
+//! generalised force (fluid and Coriolis), the joints' `k`, `c` against their torques, the tethers' `k JᵀJ`,
 //! `c JᵀJ` against the tether loads, and the head-yaw column of `K` against `−M ∂q̈/∂ψ`.
 
 mod engine_common;
@@ -76,26 +76,40 @@ fn projected_fluid_loads_of_the_fixture_are_the_engines() {
     }
 }
 
+/// The engine's generalised force `g(q, q̇)` (coordinate order).
+fn generalised_force(dy: &mut Dynamics, q: &[f64], v: &[f64], cmd: &[JointCommand]) -> Vec<f64> {
+    dy.assemble(q, v, cmd, false);
+    dy.generalized_force().to_vec()
+}
+
 #[test]
-fn fluid_damping_is_minus_the_velocity_derivative_of_the_fluid_loads() {
-    // D = −∂g_fluid/∂q̇: drag (2 c |u| per axis) and the added-mass gyroscopic force and Munk
-    // moment (bilinear in the velocities), projected on the tree, in a current.
-    let model = in_current(tree_model(1.0));
-    let mut dy = dynamics(model.clone());
-    let nd = dy.ndof();
-    let mut rng = Rng::new(12);
-    for _ in 0..SEEDS {
-        let (q, v) = random_state(&mut rng, nd);
-        let cmd = random_commands(&mut rng, CHANNELS);
-        dy.assemble(&q, &v, &cmd, true);
-        let d = dy.damping_matrix().to_vec();
-        let fd = jacobian_fd(nd, &v, 1e-6, |w| {
-            fluid_loads(&model, &q, w, &cmd)
-                .into_iter()
-                .map(|x| -x)
-                .collect()
-        });
-        assert_close("D", &d, &fd, 1e-7, 0.0);
+fn damping_is_minus_the_velocity_derivative_of_the_generalised_force() {
+    // D + diag(c) = −∂g/∂q̇: drag (2 c |u| per axis), the added-mass gyroscopic force and
+    // Munk moment, and the Coriolis and centripetal forces `−Σ J_bᵀ T_b J̇_b q̇` (quadratic in
+    // q̇: 2 Σ J_bᵀ T_b J̇_b), in a current; in a vacuum only the last remain.
+    for fluid in [1.0, 0.0] {
+        let model = in_current(tree_model(fluid));
+        let mut dy = dynamics(model.clone());
+        dy.set_coriolis_damping(true);
+        let nd = dy.ndof();
+        let c = dy.joint_damping().to_vec();
+        let mut rng = Rng::new(12);
+        for _ in 0..SEEDS {
+            let (q, v) = random_state(&mut rng, nd);
+            let cmd = random_commands(&mut rng, CHANNELS);
+            dy.assemble(&q, &v, &cmd, true);
+            let mut d = dy.damping_matrix().to_vec();
+            for i in 0..nd {
+                d[i * nd + i] += c[i];
+            }
+            let fd = jacobian_fd(nd, &v, 1e-6, |w| {
+                generalised_force(&mut dy, &q, w, &cmd)
+                    .into_iter()
+                    .map(|x| -x)
+                    .collect()
+            });
+            assert_close(&format!("D (fluid {fluid})"), &d, &fd, 1e-7, 0.0);
+        }
     }
 }
 

@@ -10,7 +10,8 @@
 //! reading that fits chapter 4 best) changes that robot on purpose; and the two bistable fish's
 //! lines, regenerated in issue 14 (item 3), whose spine end is now held by a constraint
 //! instead of a penalty spring (and integrated at rtol 0.02), and again when the stage solve
-//! kept the constraint rows of the step's first stage for all its stages (one W per step).
+//! kept the constraint rows of the step's first stage for all its stages (one W per step), and
+//! when the Coriolis damping entered their stage matrix.
 //! `CAUDAL_PRINT_DIGESTS=1 cargo test --release -p caudal-robots --test run_unchanged --
 //! --nocapture` prints the digests of the code as it is.
 

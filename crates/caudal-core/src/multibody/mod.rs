@@ -333,6 +333,19 @@ struct Composite {
     m: f64,
 }
 
+/// Subtree sums behind the Coriolis damping: `Σ T`, `Σ Q`, `Σ Q r`, `Σ T ẑ×ṙ`, `Σ Q ṙ`,
+/// `Σ rᵀ Q ṙ` over the bodies of a subtree (`T` the translational mass tensor, `Q` its turn by
+/// 90°, `r` relative to the head).
+#[derive(Clone, Copy, Debug, Default)]
+struct CoriolisSums {
+    a: S2,
+    q: S2,
+    qr: V2,
+    av: V2,
+    qv: V2,
+    rqv: f64,
+}
+
 /// The dynamics of a [`Model`], built once and evaluated many times without allocation.
 #[derive(Clone, Debug)]
 pub struct Dynamics {
@@ -348,6 +361,13 @@ pub struct Dynamics {
     pub(crate) state: Vec<BodyState>,
     loads: Vec<BodyLoad>,
     comp: Vec<Composite>,
+    /// Subtree sums of the Coriolis damping (see [`Dynamics::add_coriolis`]), and per
+    /// coordinate its terms `α, β, γ, δ`.
+    coriolis: Vec<CoriolisSums>,
+    col_cor: Vec<[f64; 6]>,
+    /// Whether the damping matrix carries the Coriolis derivative (see
+    /// [`Dynamics::set_coriolis_damping`]).
+    coriolis_damping: bool,
     /// Mass matrix (row-major nd×nd).
     pub(crate) mass: Vec<f64>,
     /// Generalised force vector.
@@ -499,6 +519,9 @@ impl Dynamics {
             state: vec![BodyState::default(); nb],
             loads: vec![BodyLoad::default(); nb],
             comp: vec![Composite::default(); nb],
+            coriolis: vec![CoriolisSums::default(); nb],
+            col_cor: vec![[0.0; 6]; nd],
+            coriolis_damping: holds.iter().any(|h| matches!(h, Hold::Constraint { .. })),
             mass: vec![0.0; nd * nd],
             force: vec![0.0; nd],
             factor: vec![0.0; nd * nd],
@@ -650,6 +673,15 @@ impl Dynamics {
                 Some(0.5 * k * (d[0] * d[0] + d[1] * d[1]))
             })
             .sum()
+    }
+
+    /// Put the velocity derivative of the Coriolis and centripetal forces into the damping of
+    /// the stage matrix (on by default for models with exact tethers). The stage matrix only
+    /// approximates the Jacobian, so this changes the steps, not what they converge to:
+    /// measured over 20 s, it cuts the bistable fish's steps by 10 % and raises the tadpole's
+    /// by 10 % (docs/benchmarks.md).
+    pub fn set_coriolis_damping(&mut self, on: bool) {
+        self.coriolis_damping = on;
     }
 
     /// The model.
@@ -953,6 +985,88 @@ impl Dynamics {
         }
     }
 
+    /// Add the velocity derivative of the bias (Coriolis and centripetal) forces to the
+    /// damping: `g ∋ −Σ_b J_bᵀ T_b J̇_b q̇`, quadratic in `q̇`, so `−∂g/∂q̇ = 2 Σ_b J_bᵀ T_b J̇_b`
+    /// with `J_b,j = ẑ × (r_b − P_j)` and `J̇_b,j = ẑ × (ṙ_b − Ṗ_j)` (`P_j` coordinate `j`'s
+    /// pivot). Only the stage matrix uses it. Follows a [`Dynamics::fill_from_composite`] (for
+    /// the pivots).
+    fn add_coriolis(&mut self, out: &mut [f64]) {
+        let nd = self.coords.len();
+        let r0 = self.state[0].r;
+        for i in 0..self.model.bodies.len() {
+            let t = self.loads[i].mt;
+            let q = [t[2], -t[1], t[0]];
+            let r = sub(self.state[i].r, r0);
+            let rd = self.state[i].rd;
+            let qv = smul(q, rd);
+            self.coriolis[i] = CoriolisSums {
+                a: t,
+                q,
+                qr: smul(q, r),
+                av: smul(t, perp(rd)),
+                qv,
+                rqv: r[0] * qv[0] + r[1] * qv[1],
+            };
+        }
+        for i in (1..self.model.bodies.len()).rev() {
+            let p = self.model.bodies[i].parent;
+            let c = self.coriolis[i];
+            let pc = &mut self.coriolis[p];
+            for k in 0..3 {
+                pc.a[k] += c.a[k];
+                pc.q[k] += c.q[k];
+            }
+            for k in 0..2 {
+                pc.qr[k] += c.qr[k];
+                pc.av[k] += c.av[k];
+                pc.qv[k] += c.qv[k];
+            }
+            pc.rqv += c.rqv;
+        }
+        // Per coordinate c (subtree sums S of its body, pivot P, pivot velocity Ṗ): the pair
+        // (i, j) with j's body the deeper gives α_j − P_i·β_j, with i's the deeper γ_i − Ṗ_j·δ_i.
+        let start = if self.model.base == BaseMode::Floating {
+            2
+        } else {
+            0
+        };
+        for c in start..nd {
+            let s = &self.coriolis[self.coord_body[c]];
+            let (p, pd) = (self.col_p[c], self.state[self.coord_body[c]].pd);
+            let (qpd, qp) = (smul(s.q, pd), smul(s.q, p));
+            self.col_cor[c] = [
+                s.rqv - (s.qr[0] * pd[0] + s.qr[1] * pd[1]),
+                s.qv[0] - qpd[0],
+                s.qv[1] - qpd[1],
+                s.rqv - (p[0] * s.qv[0] + p[1] * s.qv[1]),
+                s.qr[0] - qp[0],
+                s.qr[1] - qp[1],
+            ];
+            if start == 2 {
+                // Head translation rows: Σ T ẑ×(ṙ − Ṗ) over the subtree.
+                let v = sub(s.av, smul(s.a, perp(pd)));
+                out[c] += 2.0 * v[0];
+                out[nd + c] += 2.0 * v[1];
+            }
+        }
+        for i in start..nd {
+            let pi = self.col_p[i];
+            let ci = self.col_cor[i];
+            for j in start..nd {
+                let v = if self.nested[i * nd + j] {
+                    let cj = &self.col_cor[j];
+                    cj[0] - (pi[0] * cj[1] + pi[1] * cj[2])
+                } else if self.nested[j * nd + i] {
+                    let pdj = self.state[self.coord_body[j]].pd;
+                    ci[3] - (pdj[0] * ci[4] + pdj[1] * ci[5])
+                } else {
+                    continue;
+                };
+                out[i * nd + j] += 2.0 * v;
+            }
+        }
+    }
+
     /// Loads on each subtree (force and moment about the origin), leaf to root.
     fn accumulate_loads(&mut self, eff: impl Fn(&BodyLoad, &BodyState) -> (V2, f64)) {
         for i in 0..self.model.bodies.len() {
@@ -999,6 +1113,9 @@ impl Dynamics {
             self.composite(|l| (l.dt, 0.0, l.gyro));
             self.fill_from_composite(&mut d);
             self.add_gyroscopic(&mut d);
+            if self.coriolis_damping {
+                self.add_coriolis(&mut d);
+            }
             self.damping = d;
         }
         // g = Σ Jᵀ (F_ext − M_b a_bias) + joint torques.
