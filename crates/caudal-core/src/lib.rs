@@ -48,6 +48,7 @@ pub use multibody::{
     Tether, TrailingEdge,
 };
 pub use sim::{
-    Actuator, Checkpoint, Flow, Method, MethodKind, Observation, Observer, Recorder, SimError,
-    SimOptions, Simulator, SolverStats, StepOutcome, Stop, Trajectory, Transmission, RECORD_LIMIT,
+    Actuator, Checkpoint, Flow, Method, MethodKind, Observation, Observer, Recorder, Sampling,
+    SimError, SimOptions, Simulator, SolverStats, StepOutcome, Stop, Trajectory, Transmission,
+    RECORD_LIMIT,
 };

@@ -277,6 +277,20 @@ pub struct SimulationSpec {
     pub samples_per_cycle: usize,
     /// Joint model.
     pub joint_model: JointModel,
+    /// `"step"`: steps end on the samples; `"interpolate"`: samples are interpolated inside
+    /// the steps (cheaper where samples are denser than the steps).
+    pub sampling: SamplingSpec,
+}
+
+/// How samples are taken (`[simulation] sampling`).
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum SamplingSpec {
+    /// Steps end on the samples.
+    #[default]
+    Step,
+    /// Samples interpolated inside the steps.
+    Interpolate,
 }
 
 impl Default for SimulationSpec {
@@ -287,6 +301,7 @@ impl Default for SimulationSpec {
             atol: 1e-6,
             samples_per_cycle: 40,
             joint_model: JointModel::Ideal,
+            sampling: SamplingSpec::Step,
         }
     }
 }
@@ -316,6 +331,10 @@ impl SimulationSpec {
             samples_per_cycle: self.samples_per_cycle,
             max_step: None,
             shape_cycles: 1.0,
+            sampling: match self.sampling {
+                SamplingSpec::Step => caudal_core::Sampling::Step,
+                SamplingSpec::Interpolate => caudal_core::Sampling::Interpolate,
+            },
             ..Default::default()
         }
     }

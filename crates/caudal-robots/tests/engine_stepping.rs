@@ -279,3 +279,105 @@ fn a_direct_gait_follows_the_joint_targets_it_is_given() {
         "a direct gait takes targets only"
     );
 }
+
+/// Largest differences between two runs' samples on the same grid, relative to each series'
+/// range: of the state (head x, yaw, fin tip) and of the power (from the torques the model
+/// gives at the sampled state).
+fn sample_gap(a: &Trajectory, b: &Trajectory) -> (f64, f64) {
+    assert_eq!(a.t, b.t, "the same sample grid");
+    let gap = |sa: &[f64], sb: &[f64]| {
+        let lo = sa.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = sa.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        sa.iter()
+            .zip(sb)
+            .map(|(p, q)| (p - q).abs() / (hi - lo))
+            .fold(0.0, f64::max)
+    };
+    let state = gap(&a.x, &b.x)
+        .max(gap(&a.yaw, &b.yaw))
+        .max(gap(&a.tip_lateral, &b.tip_lateral));
+    (state, gap(&a.power, &b.power))
+}
+
+fn sampled(sampling: caudal_core::Sampling, rtol: f64, per_cycle: usize) -> Trajectory {
+    let (mut sim, m) = n3();
+    let mut opt = m.sim.clone();
+    opt.duration = 2.0;
+    opt.rtol = rtol;
+    opt.atol = rtol * 1e-2;
+    opt.samples_per_cycle = per_cycle;
+    opt.sampling = sampling;
+    sim.run(&m.q0, &m.v0, &opt).expect("run")
+}
+
+#[test]
+fn interpolated_samples_converge_to_the_stepped_ones_as_the_tolerance_shrinks() {
+    use caudal_core::Sampling;
+    let gap = |rtol: f64| {
+        sample_gap(
+            &sampled(Sampling::Step, rtol, 200),
+            &sampled(Sampling::Interpolate, rtol, 200),
+        )
+    };
+    let ((state, power), (state_fine, power_fine)) = (gap(1e-4), gap(1e-7));
+    assert!(
+        state < 1e-3,
+        "interpolated states {state:e} of the range off"
+    );
+    // The servo torques amplify the state's interpolation error by the position loop's gain:
+    // the power is the series that converges last.
+    assert!(
+        state_fine < 0.1 * state && power_fine < 0.1 * power && power_fine < 1e-4,
+        "the gaps do not shrink with the tolerance: state {state:e} → {state_fine:e}, power \
+         {power:e} → {power_fine:e}"
+    );
+}
+
+#[test]
+fn interpolated_sampling_saves_the_steps_that_landed_on_samples() {
+    use caudal_core::Sampling;
+    // 2000 samples per cycle: a step at most 0.5 ms when steps must land on them.
+    let stepped = sampled(Sampling::Step, 1e-4, 2000);
+    let interpolated = sampled(Sampling::Interpolate, 1e-4, 2000);
+    assert!(
+        3 * interpolated.stats.steps < 2 * stepped.stats.steps,
+        "{:?} against {:?}",
+        interpolated.stats,
+        stepped.stats
+    );
+}
+
+#[test]
+fn an_interpolating_checkpoint_restored_continues_bit_for_bit() {
+    let (mut sim, m) = n3();
+    let mut opt = m.sim.clone();
+    opt.samples_per_cycle = 400;
+    opt.sampling = caudal_core::Sampling::Interpolate;
+    sim.reset(&m.q0, &m.v0, &opt).expect("reset");
+    sim.set_stop_time(Some(2.0));
+    // Stop at a sample taken inside a step (others are still due inside it).
+    let mut tries = 0;
+    loop {
+        match sim.step().expect("step") {
+            StepOutcome::Sampled(t) if t > 1.0 && t < sim.time() => break,
+            _ => tries += 1,
+        }
+        assert!(tries < 100_000, "no sample inside a step");
+    }
+    let cp = sim.checkpoint();
+    let mut first = Vec::new();
+    sim.advance_with(2.0, &mut |o: &Observation<'_>| {
+        first.push((o.time(), o.head_pose()[0].to_bits(), o.power().to_bits()));
+        Flow::Continue
+    })
+    .expect("advance");
+    sim.restore(&cp).expect("restore");
+    let mut again = Vec::new();
+    sim.advance_with(2.0, &mut |o: &Observation<'_>| {
+        again.push((o.time(), o.head_pose()[0].to_bits(), o.power().to_bits()));
+        Flow::Continue
+    })
+    .expect("advance again");
+    assert!(first.len() > 100);
+    assert_eq!(first, again);
+}

@@ -11,7 +11,8 @@
 //! lines, regenerated in issue 14 (item 3), whose spine end is now held by a constraint
 //! instead of a penalty spring (and integrated at rtol 0.02), and again when the stage solve
 //! kept the constraint rows of the step's first stage for all its stages (one W per step), and
-//! when the Coriolis damping entered their stage matrix.
+//! when the Coriolis damping entered their stage matrix, and when their samples became
+//! interpolated (`sampling = "interpolate"`).
 //! `CAUDAL_PRINT_DIGESTS=1 cargo test --release -p caudal-robots --test run_unchanged --
 //! --nocapture` prints the digests of the code as it is.
 

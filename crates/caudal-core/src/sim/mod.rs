@@ -63,7 +63,8 @@ pub struct SimOptions {
     pub atol: f64,
     /// Samples recorded per gait period.
     pub samples_per_cycle: usize,
-    /// Largest step, s (`None`: one sample interval).
+    /// Largest step, s (`None`: one sample interval; a tenth of the gait period with
+    /// [`Sampling::Interpolate`]).
     pub max_step: Option<f64>,
     /// Keep body-shape snapshots for the last this-many periods.
     pub shape_cycles: f64,
@@ -72,6 +73,23 @@ pub struct SimOptions {
     /// Fixed step, s: every step has this size (clipped to the samples) and is accepted
     /// whatever its error estimate (convergence studies). `None`: adaptive.
     pub fixed_step: Option<f64>,
+    /// How samples are taken: on steps that land on them, or interpolated.
+    pub sampling: Sampling,
+}
+
+/// How the simulator takes its samples.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Sampling {
+    /// Every sample time ends a step: samples carry the integrator's own accuracy, and a
+    /// command given at a sample acts from that instant. Costs about half a step per sample
+    /// where samples are denser than the steps the tolerance needs.
+    #[default]
+    Step,
+    /// Steps ignore the sample grid; each sample is the cubic Hermite interpolant of the step
+    /// that covers it (from the states and their derivatives at both ends, which the method
+    /// evaluates anyway), and the model is evaluated there for the observers. A command given
+    /// at a sample acts from the end of that step.
+    Interpolate,
 }
 
 impl Default for SimOptions {
@@ -85,6 +103,7 @@ impl Default for SimOptions {
             shape_cycles: 1.0,
             method: MethodKind::Ros34pw2,
             fixed_step: None,
+            sampling: Sampling::Step,
         }
     }
 }
@@ -524,6 +543,9 @@ pub struct Checkpoint {
     k_out: usize,
     y: Vec<f64>,
     stats: SolverStats,
+    /// With [`Sampling::Interpolate`]: the last step's start time, size, state and derivative,
+    /// for the samples still to be taken inside it.
+    dense: Option<(f64, f64, Vec<f64>, Vec<f64>)>,
 }
 
 impl Checkpoint {
@@ -574,6 +596,27 @@ pub struct Simulator<G: Gait> {
     steps: usize,
     rejected: usize,
     observers: Vec<Box<dyn Observer + Send>>,
+    /// Interpolated sampling's state (`None`: samples end steps).
+    dense: Option<Box<Dense>>,
+}
+
+/// What [`Sampling::Interpolate`] keeps: the last step's start (its state is the simulator's
+/// `y1` after the swap), the derivatives at both ends, and a copy of the model to evaluate
+/// samples without disturbing the stepping one.
+struct Dense {
+    t0: f64,
+    h: f64,
+    f0: Vec<f64>,
+    f1: Vec<f64>,
+    /// Whether `t0`, `h`, `f0` describe a step whose samples are still to be taken.
+    pending: bool,
+    /// Whether `f1` is the derivative at that step's end (taken once per step).
+    f1_ready: bool,
+    y: Vec<f64>,
+    dynamics: Dynamics,
+    cmd: Vec<JointCommand>,
+    qdd: Vec<f64>,
+    gd: Vec<f64>,
 }
 
 impl<G: Gait> Simulator<G> {
@@ -633,6 +676,7 @@ impl<G: Gait> Simulator<G> {
             steps: 0,
             rejected: 0,
             observers: Vec::new(),
+            dense: None,
         })
     }
 
@@ -758,10 +802,37 @@ impl<G: Gait> Simulator<G> {
             self.dt_out.is_finite() && self.dt_out > 0.0,
             "a finite gait period",
         )?;
-        self.h_max = opt.max_step.unwrap_or(self.dt_out).min(self.dt_out);
+        self.h_max = match opt.sampling {
+            Sampling::Step => opt.max_step.unwrap_or(self.dt_out).min(self.dt_out),
+            // Samples do not bound interpolating steps; a tenth of a period does by default.
+            Sampling::Interpolate => opt
+                .max_step
+                .unwrap_or(0.1 * self.sys.gait.period())
+                .min(0.1 * self.sys.gait.period()),
+        };
         self.h = match self.fixed_step {
             Some(h) => h.min(self.h_max),
             None => (1e-3f64).min(self.h_max),
+        };
+        self.dense = match opt.sampling {
+            Sampling::Step => None,
+            Sampling::Interpolate => {
+                let n = self.y.len();
+                let nd = self.sys.nd;
+                Some(Box::new(Dense {
+                    t0: 0.0,
+                    h: 0.0,
+                    f0: vec![0.0; n],
+                    f1: vec![0.0; n],
+                    pending: false,
+                    f1_ready: false,
+                    y: vec![0.0; n],
+                    dynamics: self.sys.dynamics.clone(),
+                    cmd: self.sys.cmd.clone(),
+                    qdd: vec![0.0; nd],
+                    gd: vec![0.0; self.sys.ng],
+                }))
+            }
         };
         self.t = 0.0;
         self.k_out = 0;
@@ -813,6 +884,11 @@ impl<G: Gait> Simulator<G> {
             k_out: self.k_out,
             y: self.y.clone(),
             stats: self.stats(),
+            dense: self
+                .dense
+                .as_deref()
+                .filter(|d| d.pending)
+                .map(|d| (d.t0, d.h, self.y1.clone(), d.f0.clone())),
         }
     }
     /// Go back to a checkpoint of this simulator.
@@ -832,6 +908,18 @@ impl<G: Gait> Simulator<G> {
         self.sys.rhs_evals = c.stats.rhs_evals;
         self.sys.factorizations = c.stats.factorizations;
         self.stage0 = None;
+        if let Some(d) = &mut self.dense {
+            // The samples still due inside the checkpoint's last step come from that step.
+            d.pending = false;
+            d.f1_ready = false;
+            if let Some((t0, h, y0, f0)) = &c.dense {
+                d.t0 = *t0;
+                d.h = *h;
+                self.y1.copy_from_slice(y0);
+                d.f0.copy_from_slice(f0);
+                d.pending = true;
+            }
+        }
         Ok(())
     }
 
@@ -890,6 +978,90 @@ impl<G: Gait> Simulator<G> {
         Ok(h_try)
     }
 
+    /// With [`Sampling::Interpolate`]: the next sample inside the last step (before its end),
+    /// interpolated and evaluated on the sampling copy of the model, observers called;
+    /// `None` when no sample falls there.
+    fn take_interpolated(
+        &mut self,
+        extra: &mut dyn Observer,
+    ) -> Result<Option<StepOutcome>, SimError> {
+        let Some(d) = self.dense.as_deref() else {
+            return Ok(None);
+        };
+        let eps = 1e-9 * self.dt_out.max(1.0);
+        let ts = (self.k_out as f64) * self.dt_out;
+        if ts >= self.t - eps {
+            return Ok(None);
+        }
+        if !d.pending {
+            // No step to interpolate in (a checkpoint of a stepped run): those samples are
+            // skipped, the next is the first at or after now.
+            while (self.k_out as f64) * self.dt_out < self.t - eps {
+                self.k_out += 1;
+            }
+            return Ok(None);
+        }
+        // f at the step's end is the next step's first stage: evaluated once, kept for it.
+        if !d.f1_ready {
+            self.ensure_stage0()?;
+        }
+        let Some(d) = self.dense.as_deref_mut() else {
+            return Ok(None);
+        };
+        if !d.f1_ready {
+            d.f1.copy_from_slice(&self.sys.f);
+            d.f1_ready = true;
+        }
+        let (y0, y1) = (&self.y1, &self.y);
+        let th = ((ts - d.t0) / d.h).clamp(0.0, 1.0);
+        let (t2, t3) = (th * th, th * th * th);
+        let (h00, h10, h01, h11) = (
+            2.0 * t3 - 3.0 * t2 + 1.0,
+            (t3 - 2.0 * t2 + th) * d.h,
+            -2.0 * t3 + 3.0 * t2,
+            (t3 - t2) * d.h,
+        );
+        for i in 0..d.y.len() {
+            d.y[i] = h00 * y0[i] + h10 * d.f0[i] + h01 * y1[i] + h11 * d.f1[i];
+        }
+        // The sampling copy follows the stepping model's settings (the only ones that change).
+        let model = self.sys.dynamics.model();
+        d.dynamics.set_current(model.current);
+        d.dynamics.set_head_force(model.head_force);
+        let (nd, ng) = (self.sys.nd, self.sys.ng);
+        let (q, rest) = d.y.split_at(nd);
+        let (v, rest) = rest.split_at(nd);
+        self.sys
+            .gait
+            .evaluate(ts, &rest[..ng], &mut d.cmd, &mut d.gd);
+        d.dynamics.assemble(q, v, &d.cmd, false);
+        if !d.dynamics.accelerations(&mut d.qdd) {
+            return Err(SimError::Singular { time: ts });
+        }
+        d.dynamics.joint_loads(q, v, &d.qdd, &d.cmd);
+        self.k_out += 1;
+        let view = Observation {
+            t: ts,
+            y: &d.y,
+            nd,
+            ng,
+            dynamics: &d.dynamics,
+            actuators: &self.sys.actuators,
+            cmd: &d.cmd,
+            tip_body: self.sys.tip_body,
+        };
+        let mut flow = extra.observe(&view);
+        for o in &mut self.observers {
+            if o.observe(&view) == Flow::Stop {
+                flow = Flow::Stop;
+            }
+        }
+        Ok(Some(match flow {
+            Flow::Continue => StepOutcome::Sampled(ts),
+            Flow::Stop => StepOutcome::Stopped(ts),
+        }))
+    }
+
     /// Take the sample due now and call the observers.
     fn take_sample(&mut self, extra: &mut dyn Observer) -> Result<StepOutcome, SimError> {
         self.k_out += 1;
@@ -926,6 +1098,9 @@ impl<G: Gait> Simulator<G> {
     /// As [`Simulator::step`], with `observer` called at a sample before the registered ones.
     pub fn step_with(&mut self, observer: &mut dyn Observer) -> Result<StepOutcome, SimError> {
         self.require_started()?;
+        if let Some(outcome) = self.take_interpolated(observer)? {
+            return Ok(outcome);
+        }
         if self.sample_due() {
             return self.take_sample(observer);
         }
@@ -935,6 +1110,9 @@ impl<G: Gait> Simulator<G> {
         let expo = -1.0 / self.method.error_order() as f64;
         loop {
             let h_try = self.ensure_stage0()?;
+            if let Some(d) = &mut self.dense {
+                d.f0.copy_from_slice(&self.sys.f);
+            }
             let err = self.method.attempt(
                 &mut self.sys,
                 self.t,
@@ -952,6 +1130,7 @@ impl<G: Gait> Simulator<G> {
             if err <= 1.0 || self.fixed_step.is_some() {
                 std::mem::swap(&mut self.y, &mut self.y1);
                 let end = self.plan_target();
+                let t0 = self.t;
                 self.t += h_try;
                 if (end - self.t).abs() < 1e-12 * end.max(1.0) {
                     self.t = end;
@@ -969,6 +1148,12 @@ impl<G: Gait> Simulator<G> {
                     }
                     .min(self.h_max);
                 }
+                if let Some(d) = &mut self.dense {
+                    d.t0 = t0;
+                    d.h = self.t - t0;
+                    d.pending = true;
+                    d.f1_ready = false;
+                }
                 break;
             } else {
                 self.rejected += 1;
@@ -981,6 +1166,9 @@ impl<G: Gait> Simulator<G> {
                 }
             }
         }
+        if let Some(outcome) = self.take_interpolated(observer)? {
+            return Ok(outcome);
+        }
         if self.sample_due() {
             self.take_sample(observer)
         } else {
@@ -990,7 +1178,11 @@ impl<G: Gait> Simulator<G> {
 
     /// The time the planned step aims at (next sample or stop time).
     fn plan_target(&self) -> f64 {
-        let mut target = (self.k_out as f64) * self.dt_out;
+        let mut target = if self.dense.is_some() {
+            f64::INFINITY
+        } else {
+            (self.k_out as f64) * self.dt_out
+        };
         if self.stop > self.t && self.stop < target {
             target = self.stop;
         }
