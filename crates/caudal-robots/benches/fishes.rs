@@ -1,7 +1,8 @@
 //! Benchmarks of the chapter-4 and chapter-5 robots: the stiffness fish for 12 s at A = 30°,
 //! 2 Hz, L_s = 25 mm, and the bistable fish for 2 s in each mode (ΔL = 2 cm; γ = 2 cm, 60°) on
-//! the widened geometry. Since issue 14 the bistable fish's spine end is held by an exact
-//! constraint (before: a penalty pin whose fast mode took steps of ≈ 30 µs).
+//! the widened geometry, and for 20 s in the bistable mode (issue 14's check). Since issue 14
+//! the bistable fish's spine end is held by an exact constraint (before: a penalty pin whose
+//! fast mode took steps of ≈ 30 µs).
 //!
 //! `cargo bench -p caudal-robots --bench fishes`
 
@@ -17,11 +18,19 @@ fn robot(name: &str) -> Robot {
     load_robot(&p).expect("bundled robot file")
 }
 
+/// `duration` s of `r` with its own gait, or `kind` at ΔL = 2 cm (γ from the file) and an
+/// amplitude of 60° unless the file's is kept.
 fn run(r: &Robot, kind: Option<GaitKind>, duration: f64) -> f64 {
+    run_with(r, kind, duration, Some(60.0))
+}
+
+fn run_with(r: &Robot, kind: Option<GaitKind>, duration: f64, amplitude_deg: Option<f64>) -> f64 {
     let mut gait = r.gait().clone();
     if let Some(k) = kind {
         gait.kind = k;
-        gait.amplitude_deg = 60.0;
+        if let Some(a) = amplitude_deg {
+            gait.amplitude_deg = a;
+        }
         gait.delta_l_m = 0.02;
     }
     let m = r
@@ -52,6 +61,10 @@ fn bench(c: &mut Criterion) {
     });
     g.bench_function("bistable_fish_bistable_2s", |b| {
         b.iter(|| black_box(run(&bi, Some(GaitKind::Bistable), 2.0)))
+    });
+    // The run of issue 14's acceptance check (20 s at ΔL = 2 cm, 2 Hz, the file's amplitude).
+    g.bench_function("bistable_fish_bistable_20s", |b| {
+        b.iter(|| black_box(run_with(&bi, Some(GaitKind::Bistable), 20.0, None)))
     });
     g.finish();
 }

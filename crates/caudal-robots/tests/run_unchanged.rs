@@ -12,7 +12,9 @@
 //! instead of a penalty spring (and integrated at rtol 0.02), and again when the stage solve
 //! kept the constraint rows of the step's first stage for all its stages (one W per step), and
 //! when the Coriolis damping entered their stage matrix, and when their samples became
-//! interpolated (`sampling = "interpolate"`).
+//! interpolated (`sampling = "interpolate"`); and the lines of the stiffness fish, the servo N3
+//! and the bistable fish once more when a step accepted right after a rejection stopped growing
+//! (issue 14), the only change to their step sequences.
 //! `CAUDAL_PRINT_DIGESTS=1 cargo test --release -p caudal-robots --test run_unchanged --
 //! --nocapture` prints the digests of the code as it is.
 

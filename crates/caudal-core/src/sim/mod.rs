@@ -598,6 +598,8 @@ pub struct Simulator<G: Gait> {
     observers: Vec<Box<dyn Observer + Send>>,
     /// Interpolated sampling's state (`None`: samples end steps).
     dense: Option<Box<Dense>>,
+    /// Whether the last attempt was rejected.
+    just_rejected: bool,
 }
 
 /// What [`Sampling::Interpolate`] keeps: the last step's start (its state is the simulator's
@@ -677,6 +679,7 @@ impl<G: Gait> Simulator<G> {
             rejected: 0,
             observers: Vec::new(),
             dense: None,
+            just_rejected: false,
         })
     }
 
@@ -840,6 +843,7 @@ impl<G: Gait> Simulator<G> {
         self.stage0 = None;
         self.steps = 0;
         self.rejected = 0;
+        self.just_rejected = false;
         self.sys.rhs_evals = 0;
         self.sys.factorizations = 0;
         self.started = true;
@@ -905,6 +909,7 @@ impl<G: Gait> Simulator<G> {
         self.y.copy_from_slice(&c.y);
         self.steps = c.stats.steps;
         self.rejected = c.stats.rejected;
+        self.just_rejected = false;
         self.sys.rhs_evals = c.stats.rhs_evals;
         self.sys.factorizations = c.stats.factorizations;
         self.stage0 = None;
@@ -1126,7 +1131,14 @@ impl<G: Gait> Simulator<G> {
             if !err.is_finite() {
                 return Err(SimError::NonFinite { time: self.t });
             }
-            let fac = (0.9 * err.max(1e-10).powf(expo)).clamp(0.2, 4.0);
+            let mut fac = (0.9 * err.max(1e-10).powf(expo)).clamp(0.2, 4.0);
+            // A step accepted right after a rejection does not grow (Hairer & Wanner, IV.8):
+            // where the error changes fast along the solution (the snap-through) the
+            // controller otherwise alternates between growing and being rejected.
+            if err <= 1.0 && self.just_rejected {
+                fac = fac.min(1.0);
+            }
+            self.just_rejected = err > 1.0;
             if err <= 1.0 || self.fixed_step.is_some() {
                 std::mem::swap(&mut self.y, &mut self.y1);
                 let end = self.plan_target();
