@@ -4,10 +4,10 @@
 //! a micrometre), the penalty model converges to the constraint as its stiffness grows (the
 //! law that makes the constraint the penalty's limit), and the constraint takes far fewer steps.
 
-use caudal_core::{Flow, Observation, Simulator, SolverStats};
+use caudal_core::{Flow, Observation, Simulator, SolverStats, SpineDrive};
 use caudal_robots::bistable::BistableFile;
 use caudal_robots::gait::GaitKind;
-use caudal_robots::BuildOptions;
+use caudal_robots::{BuildOptions, RobotModel};
 use std::path::Path;
 
 fn fish(hold: &str) -> BistableFile {
@@ -21,11 +21,8 @@ fn fish(hold: &str) -> BistableFile {
     t.try_into().expect("bistable fish")
 }
 
-/// Forward distance of the head over `[duration − 2, duration]` s, the largest offset of the
-/// spine end from its target after the 1-s ramp (at the start the spine is straight, where an
-/// inextensible chain cannot move its end along itself and the pin's axial row is lost), and
-/// the solver statistics, for ΔL = 2 cm at 2 Hz.
-fn run(f: &BistableFile, duration: f64) -> (f64, f64, SolverStats) {
+/// The fish in the bistable mode, ΔL = 2 cm, and its spine-end drive.
+fn bistable_model(f: &BistableFile) -> (RobotModel, SpineDrive) {
     let mut gait = f.gait.clone();
     gait.kind = GaitKind::Bistable;
     gait.delta_l_m = 0.02;
@@ -38,6 +35,15 @@ fn run(f: &BistableFile, duration: f64) -> (f64, f64, SolverStats) {
             joint_model: None,
         })
         .expect("build");
+    (m, drive)
+}
+
+/// Forward distance of the head over `[duration − 2, duration]` s, the largest offset of the
+/// spine end from its target after the 1-s ramp (at the start the spine is straight, where an
+/// inextensible chain cannot move its end along itself and the pin's axial row is lost), and
+/// the solver statistics, for ΔL = 2 cm at 2 Hz.
+fn run(f: &BistableFile, duration: f64) -> (f64, f64, SolverStats) {
+    let (m, drive) = bistable_model(f);
     let end = m.fin_first_body - 1;
     let ell = f.spine.length_m / f.spine.segments as f64;
     let mut opt = m.sim.clone();
@@ -198,18 +204,7 @@ impl caudal_core::sim::method::Method for StageProbe {
 /// the bistable fish took a third more steps for less accuracy.
 #[test]
 fn the_stage_matrix_is_the_same_for_every_stage_of_a_step() {
-    let f = fish("hold = \"constraint\"\nstiffness_n_m = 2e5");
-    let mut gait = f.gait.clone();
-    gait.kind = GaitKind::Bistable;
-    gait.delta_l_m = 0.02;
-    let m = f
-        .build(&BuildOptions {
-            gait,
-            thrust_test: false,
-            current_m_s: None,
-            joint_model: None,
-        })
-        .expect("build");
+    let (m, _) = bistable_model(&fish("hold = \"constraint\"\nstiffness_n_m = 2e5"));
     let mut opt = m.sim.clone();
     opt.fixed_step = Some(1e-4);
     let mut sim = Simulator::new(m.dynamics, m.gait, m.actuators).expect("sim");

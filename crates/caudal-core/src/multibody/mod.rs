@@ -333,14 +333,11 @@ struct Composite {
     m: f64,
 }
 
-/// Subtree sums behind the Coriolis damping: `Σ T`, `Σ Q`, `Σ Q r`, `Σ T ẑ×ṙ`, `Σ Q ṙ`,
-/// `Σ rᵀ Q ṙ` over the bodies of a subtree (`T` the translational mass tensor, `Q` its turn by
-/// 90°, `r` relative to the head).
+/// Subtree sums behind the Coriolis damping besides the mass composite's `Σ T`, `Σ Q`, `Σ Q r`:
+/// `Σ T ẑ×ṙ`, `Σ Q ṙ`, `Σ rᵀ Q ṙ` over the bodies of a subtree (`T` the translational mass
+/// tensor, `Q` its turn by 90°, `r` relative to the head).
 #[derive(Clone, Copy, Debug, Default)]
 struct CoriolisSums {
-    a: S2,
-    q: S2,
-    qr: V2,
     av: V2,
     qv: V2,
     rqv: f64,
@@ -364,7 +361,7 @@ pub struct Dynamics {
     /// Subtree sums of the Coriolis damping (see [`Dynamics::add_coriolis`]), and per
     /// coordinate its terms `α, β, γ, δ`.
     coriolis: Vec<CoriolisSums>,
-    col_cor: Vec<[f64; 6]>,
+    col_cor: Vec<[f64; 8]>,
     /// Whether the damping matrix carries the Coriolis derivative (see
     /// [`Dynamics::set_coriolis_damping`]).
     coriolis_damping: bool,
@@ -520,7 +517,7 @@ impl Dynamics {
             loads: vec![BodyLoad::default(); nb],
             comp: vec![Composite::default(); nb],
             coriolis: vec![CoriolisSums::default(); nb],
-            col_cor: vec![[0.0; 6]; nd],
+            col_cor: vec![[0.0; 8]; nd],
             coriolis_damping: holds.iter().any(|h| matches!(h, Hold::Constraint { .. })),
             mass: vec![0.0; nd * nd],
             force: vec![0.0; nd],
@@ -985,12 +982,9 @@ impl Dynamics {
         }
     }
 
-    /// Add the velocity derivative of the bias (Coriolis and centripetal) forces to the
-    /// damping: `g ∋ −Σ_b J_bᵀ T_b J̇_b q̇`, quadratic in `q̇`, so `−∂g/∂q̇ = 2 Σ_b J_bᵀ T_b J̇_b`
-    /// with `J_b,j = ẑ × (r_b − P_j)` and `J̇_b,j = ẑ × (ṙ_b − Ṗ_j)` (`P_j` coordinate `j`'s
-    /// pivot). Only the stage matrix uses it. Follows a [`Dynamics::fill_from_composite`] (for
-    /// the pivots).
-    fn add_coriolis(&mut self, out: &mut [f64]) {
+    /// The per-coordinate terms of the Coriolis damping (see [`Dynamics::add_coriolis`]), with
+    /// `self.comp` holding the mass composite (`Σ T`, `Σ Q`, `Σ Q r`) and `col_p` its pivots.
+    fn coriolis_terms(&mut self) {
         let nd = self.coords.len();
         let r0 = self.state[0].r;
         for i in 0..self.model.bodies.len() {
@@ -1000,9 +994,6 @@ impl Dynamics {
             let rd = self.state[i].rd;
             let qv = smul(q, rd);
             self.coriolis[i] = CoriolisSums {
-                a: t,
-                q,
-                qr: smul(q, r),
                 av: smul(t, perp(rd)),
                 qv,
                 rqv: r[0] * qv[0] + r[1] * qv[1],
@@ -1012,41 +1003,47 @@ impl Dynamics {
             let p = self.model.bodies[i].parent;
             let c = self.coriolis[i];
             let pc = &mut self.coriolis[p];
-            for k in 0..3 {
-                pc.a[k] += c.a[k];
-                pc.q[k] += c.q[k];
-            }
             for k in 0..2 {
-                pc.qr[k] += c.qr[k];
                 pc.av[k] += c.av[k];
                 pc.qv[k] += c.qv[k];
             }
             pc.rqv += c.rqv;
         }
         // Per coordinate c (subtree sums S of its body, pivot P, pivot velocity Ṗ): the pair
-        // (i, j) with j's body the deeper gives α_j − P_i·β_j, with i's the deeper γ_i − Ṗ_j·δ_i.
-        let start = if self.model.base == BaseMode::Floating {
-            2
-        } else {
-            0
-        };
-        for c in start..nd {
-            let s = &self.coriolis[self.coord_body[c]];
+        // (i, j) with j's body the deeper gives α_j − P_i·β_j, with i's the deeper γ_i − Ṗ_j·δ_i;
+        // the head's translation rows Σ T ẑ×(ṙ − Ṗ).
+        for c in self.rotation_start()..nd {
+            let (m, s) = (
+                &self.comp[self.coord_body[c]],
+                &self.coriolis[self.coord_body[c]],
+            );
             let (p, pd) = (self.col_p[c], self.state[self.coord_body[c]].pd);
-            let (qpd, qp) = (smul(s.q, pd), smul(s.q, p));
+            let (qpd, qp) = (smul(m.q, pd), smul(m.q, p));
+            let v = sub(s.av, smul(m.a, perp(pd)));
             self.col_cor[c] = [
-                s.rqv - (s.qr[0] * pd[0] + s.qr[1] * pd[1]),
+                s.rqv - (m.qr[0] * pd[0] + m.qr[1] * pd[1]),
                 s.qv[0] - qpd[0],
                 s.qv[1] - qpd[1],
                 s.rqv - (p[0] * s.qv[0] + p[1] * s.qv[1]),
-                s.qr[0] - qp[0],
-                s.qr[1] - qp[1],
+                m.qr[0] - qp[0],
+                m.qr[1] - qp[1],
+                v[0],
+                v[1],
             ];
-            if start == 2 {
-                // Head translation rows: Σ T ẑ×(ṙ − Ṗ) over the subtree.
-                let v = sub(s.av, smul(s.a, perp(pd)));
-                out[c] += 2.0 * v[0];
-                out[nd + c] += 2.0 * v[1];
+        }
+    }
+
+    /// Add the velocity derivative of the bias (Coriolis and centripetal) forces to the
+    /// damping: `g ∋ −Σ_b J_bᵀ T_b J̇_b q̇`, quadratic in `q̇`, so `−∂g/∂q̇ = 2 Σ_b J_bᵀ T_b J̇_b`
+    /// with `J_b,j = ẑ × (r_b − P_j)` and `J̇_b,j = ẑ × (ṙ_b − Ṗ_j)` (`P_j` coordinate `j`'s
+    /// pivot). Only the stage matrix uses it; the terms come from [`Dynamics::coriolis_terms`].
+    fn add_coriolis(&self, out: &mut [f64]) {
+        let nd = self.coords.len();
+        let start = self.rotation_start();
+        if start == 2 {
+            for c in start..nd {
+                out[c] += 2.0 * self.col_cor[c][6];
+                out[nd + c] += 2.0 * self.col_cor[c][7];
             }
         }
         for i in start..nd {
@@ -1064,6 +1061,15 @@ impl Dynamics {
                 };
                 out[i * nd + j] += 2.0 * v;
             }
+        }
+    }
+
+    /// The first rotational coordinate (after the head's x, y when it floats).
+    fn rotation_start(&self) -> usize {
+        if self.model.base == BaseMode::Floating {
+            2
+        } else {
+            0
         }
     }
 
@@ -1108,12 +1114,16 @@ impl Dynamics {
         self.composite(|l| (l.mt, l.iz, [0.0; 2]));
         self.fill_from_composite(&mut mass);
         self.mass = mass;
+        let coriolis = damping && self.coriolis_damping;
+        if coriolis {
+            self.coriolis_terms();
+        }
         if damping {
             let mut d = std::mem::take(&mut self.damping);
             self.composite(|l| (l.dt, 0.0, l.gyro));
             self.fill_from_composite(&mut d);
             self.add_gyroscopic(&mut d);
-            if self.coriolis_damping {
+            if coriolis {
                 self.add_coriolis(&mut d);
             }
             self.damping = d;

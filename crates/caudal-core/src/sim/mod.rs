@@ -1055,16 +1055,7 @@ impl<G: Gait> Simulator<G> {
             cmd: &d.cmd,
             tip_body: self.sys.tip_body,
         };
-        let mut flow = extra.observe(&view);
-        for o in &mut self.observers {
-            if o.observe(&view) == Flow::Stop {
-                flow = Flow::Stop;
-            }
-        }
-        Ok(Some(match flow {
-            Flow::Continue => StepOutcome::Sampled(ts),
-            Flow::Stop => StepOutcome::Stopped(ts),
-        }))
+        Ok(Some(notify(extra, &mut self.observers, &view)))
     }
 
     /// Take the sample due now and call the observers.
@@ -1081,16 +1072,7 @@ impl<G: Gait> Simulator<G> {
             cmd: &self.sys.cmd,
             tip_body: self.sys.tip_body,
         };
-        let mut flow = extra.observe(&view);
-        for o in &mut self.observers {
-            if o.observe(&view) == Flow::Stop {
-                flow = Flow::Stop;
-            }
-        }
-        Ok(match flow {
-            Flow::Continue => StepOutcome::Sampled(self.t),
-            Flow::Stop => StepOutcome::Stopped(self.t),
-        })
+        Ok(notify(extra, &mut self.observers, &view))
     }
 
     /// One accepted step (retrying rejected ones) or one sample, whichever comes first; the
@@ -1306,6 +1288,25 @@ impl<G: Gait> Simulator<G> {
     /// Whether the head is clamped.
     pub fn clamped(&self) -> bool {
         self.sys.dynamics.model().base == BaseMode::Clamped
+    }
+}
+
+/// Call `extra`, then every registered observer, at a sample: `Sampled` at its time, or
+/// `Stopped` when any of them asks to stop.
+fn notify(
+    extra: &mut dyn Observer,
+    observers: &mut [Box<dyn Observer + Send>],
+    view: &Observation<'_>,
+) -> StepOutcome {
+    let mut flow = extra.observe(view);
+    for o in observers {
+        if o.observe(view) == Flow::Stop {
+            flow = Flow::Stop;
+        }
+    }
+    match flow {
+        Flow::Continue => StepOutcome::Sampled(view.t),
+        Flow::Stop => StepOutcome::Stopped(view.t),
     }
 }
 
