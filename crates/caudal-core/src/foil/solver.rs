@@ -6,9 +6,12 @@ use super::FoilError;
 use crate::linalg::{lu_factor, lu_solve, V2};
 use std::f64::consts::PI;
 
-/// Regularisation of the velocity a wake vortex induces and of the velocity induced at a wake
-/// vortex (`radius` in m). The body's boundary condition and loads use the exact point-vortex
-/// kernel, as the lumped-vortex rule assumes.
+/// Regularisation of the velocity a wake vortex induces, at the body and in the wake, and of
+/// the velocity induced at a wake vortex (`radius` in m). The bound vortices and the newest
+/// wake vortex act on the body's collocation points through the exact point-vortex kernel, as
+/// the lumped-vortex rule and the Kutta condition assume; older wake vortices through the core,
+/// so that a vortex the fin sweeps back through (a fin beating in still water) does not induce
+/// an unbounded velocity.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[non_exhaustive]
 pub enum VortexCore {
@@ -180,7 +183,8 @@ pub struct Loads {
     pub power_to_body: f64,
     /// Sum of the bound circulations, m²/s.
     pub bound_circulation: f64,
-    /// Sum of the wake circulations, m²/s (Kelvin: `−bound_circulation`).
+    /// Sum of the wake circulations, dropped vortices included, m²/s (Kelvin:
+    /// `−bound_circulation`).
     pub wake_circulation: f64,
 }
 
@@ -242,7 +246,7 @@ fn dot(a: V2, b: V2) -> f64 {
 /// A 2-D unsteady lumped-vortex model of a thin body (a flat plate or a flexible camber
 /// line) with a shed wake. Built once, stepped many times; after construction a step
 /// allocates nothing until the wake outgrows [`FoilConfig::planned_steps`].
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct VortexFoil {
     config: FoilConfig,
     /// Vortex (¼) points, collocation (¾) points, midpoints, unit tangents and normals, panel
@@ -276,6 +280,11 @@ pub struct VortexFoil {
     pivots: Vec<usize>,
     rhs: Vec<f64>,
     trailing_edge_prev: Option<V2>,
+    /// Circulation of the wake vortices dropped by [`VortexFoil::truncate_wake`], m²/s (still
+    /// counted in Kelvin's theorem: it left the body).
+    wake_dropped: f64,
+    /// Weights of the last step's backward difference `ẋ ≈ c₀ x + c₁ x₋₁ + c₂ x₋₂`.
+    difference: [f64; 3],
     steps: usize,
     time: f64,
     loads: Loads,
@@ -314,6 +323,8 @@ impl VortexFoil {
             pivots: vec![0; m],
             rhs: vec![0.0; m],
             trailing_edge_prev: None,
+            wake_dropped: 0.0,
+            difference: [0.0; 3],
             steps: 0,
             time: 0.0,
             loads: Loads {
@@ -344,8 +355,34 @@ impl VortexFoil {
         self.dt_1 = 0.0;
         self.dt_2 = 0.0;
         self.trailing_edge_prev = None;
+        self.wake_dropped = 0.0;
         self.steps = 0;
         self.time = 0.0;
+    }
+
+    /// Set the velocity of the fluid far from the body (world frame), m/s.
+    pub fn set_stream(&mut self, stream: V2) {
+        self.config.stream = stream;
+    }
+
+    /// Drop the oldest wake vortices so that at most `keep` remain. Their circulation still
+    /// counts in Kelvin's theorem (it has left the body); only their induced velocity is lost,
+    /// which at the body falls as one over their distance.
+    pub fn truncate_wake(&mut self, keep: usize) {
+        let m = self.wake_pos.len();
+        if m > keep {
+            let k = m - keep;
+            self.wake_dropped += self.wake_gamma[..k].iter().sum::<f64>();
+            self.wake_pos.drain(..k);
+            self.wake_gamma.drain(..k);
+        }
+    }
+
+    /// The weights `[c₀, c₁, c₂]` of the backward difference the last step took `dΦ/dt` with
+    /// (`ẋ ≈ c₀ x + c₁ x₋₁ + c₂ x₋₂` over the last three steps, from rest before the first), so a
+    /// coupled solver can difference its own quantities the same way.
+    pub fn difference_weights(&self) -> [f64; 3] {
+        self.difference
     }
 
     /// Steps taken since construction or [`VortexFoil::reset`].
@@ -506,7 +543,9 @@ impl VortexFoil {
         let s = self.config.stream;
         let newest = self.wake_pos.len() - 1;
         let x_new = self.wake_pos[newest];
-        let mut old_total = 0.0;
+        let core = self.config.core;
+        let rc2 = core.radius().powi(2);
+        let mut old_total = self.wake_dropped;
         for g in &self.wake_gamma[..newest] {
             old_total += g;
         }
@@ -521,7 +560,7 @@ impl VortexFoil {
             // Known normal velocity at the collocation point: stream + old wake − body.
             let mut u = [s[0] - self.vel_colloc[i][0], s[1] - self.vel_colloc[i][1]];
             for (q, g) in self.wake_pos[..newest].iter().zip(&self.wake_gamma) {
-                let k = kernel_point(c, *q);
+                let k = kernel_core(core, rc2, c[0] - q[0], c[1] - q[1]);
                 u[0] += k[0] * g;
                 u[1] += k[1] * g;
             }
@@ -547,6 +586,8 @@ impl VortexFoil {
         let n = self.config.panels;
         let rho = self.config.density;
         let s = self.config.stream;
+        let core = self.config.core;
+        let rc2 = core.radius().powi(2);
         // Φ̄_j and its time derivative: second-order backward difference on (possibly
         // unequal) steps, first order on the second step; from rest on the first.
         std::mem::swap(&mut self.phi_2, &mut self.phi_1);
@@ -568,6 +609,7 @@ impl VortexFoil {
         } else {
             (1.0 / h1, -1.0 / h1, 0.0)
         };
+        self.difference = [c0, c1, c2];
         let mut force = [0.0, 0.0];
         let mut moment = 0.0;
         let mut power = 0.0;
@@ -585,7 +627,7 @@ impl VortexFoil {
                 }
             }
             for (q, g) in self.wake_pos.iter().zip(&self.wake_gamma) {
-                let kk = kernel_point(p, *q);
+                let kk = kernel_core(core, rc2, p[0] - q[0], p[1] - q[1]);
                 w[0] += kk[0] * g;
                 w[1] += kk[1] * g;
             }
@@ -628,6 +670,6 @@ impl VortexFoil {
         l.moment = moment;
         l.power_to_body = power;
         l.bound_circulation = bound;
-        l.wake_circulation = self.wake_gamma.iter().sum();
+        l.wake_circulation = self.wake_dropped + self.wake_gamma.iter().sum::<f64>();
     }
 }
