@@ -45,7 +45,7 @@ pub use hydro::BodyFluid;
 pub use metrics::{summarize, MetricInputs, MetricValue, Summary, SummaryEstimates};
 pub use multibody::{
     BaseMode, Body, Coord, Dynamics, Hold, Joint, JointCommand, Model, ModelError, PointLoad,
-    Tether, TrailingEdge,
+    Tether, TrailingEdge, VortexFin,
 };
 pub use sim::{
     Actuator, Checkpoint, Flow, Method, MethodKind, Observation, Observer, Recorder, Sampling,

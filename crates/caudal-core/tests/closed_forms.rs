@@ -23,6 +23,7 @@ fn head(fluid: BodyFluid, force: [f64; 2]) -> Simulator<Cpg> {
         point_loads: Vec::new(),
         tethers: Vec::new(),
         trailing_edges: Vec::new(),
+        vortex_fins: Vec::new(),
     };
     let gait = Cpg::new(CpgParams {
         frequency: 1.0,

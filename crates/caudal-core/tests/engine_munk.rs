@@ -33,6 +33,7 @@ fn body(fluid: BodyFluid, current: [f64; 2]) -> Model {
         point_loads: Vec::new(),
         tethers: Vec::new(),
         trailing_edges: Vec::new(),
+        vortex_fins: Vec::new(),
     }
 }
 

@@ -81,6 +81,7 @@ fn rig_thrust(amplitude: f64, frequency: f64, edge: bool) -> f64 {
         } else {
             Vec::new()
         },
+        vortex_fins: Vec::new(),
     };
     let gait = Pitch {
         amplitude,

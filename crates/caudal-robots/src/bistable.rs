@@ -135,6 +135,13 @@ pub struct BistableFin {
     /// the thesis's Morison loads do; 1 is slender-body theory.
     #[serde(default)]
     pub trailing_edge_coefficient: f64,
+    /// Fluid model of the fin: `"strip"` (default) or `"vortex"` (settings in
+    /// `[fin.vortex]`).
+    #[serde(default)]
+    pub fluid: crate::builder::FinFluid,
+    /// `[fin.vortex]`: settings of the vortex fin.
+    #[serde(default)]
+    pub vortex: crate::builder::VortexFinSpec,
 }
 
 /// The pin at E between the spine's end and the mechanism.
@@ -267,6 +274,8 @@ impl BistableFile {
             added_mass_coefficient: f.added_mass_coefficient,
             trailing_edge_coefficient: f.trailing_edge_coefficient,
             lumping: StripLumping::Midpoint,
+            fluid: f.fluid,
+            vortex: f.vortex,
         }
     }
 
@@ -380,6 +389,7 @@ impl BistableFile {
         check_range("spine.damping_s", s.damping_s, 0.0, 10.0)?;
         let f = &self.fin;
         check_trailing_edge(f.trailing_edge_coefficient)?;
+        f.vortex.validate(f.fluid, f.trailing_edge_coefficient)?;
         check_positive("fin.length_m", f.length_m, 10.0)?;
         check_positive("fin.root_span_m", f.root_span_m, 10.0)?;
         check_range("fin.tip_span_m", f.tip_span_m, 0.0, 10.0)?;
@@ -459,7 +469,9 @@ impl BistableFile {
         let spine_end = chain.last();
         // Fin: trapezoid strips, fixed to the spine's end (the pin at E is between the
         // mechanism and the spine, Sec. 5.1.1).
-        let trailing_edges = self.fin_builder().attach(&mut chain, rho);
+        let fin_loads = self
+            .fin_builder()
+            .attach(&mut chain, rho, opt.gait.frequency_hz);
         let dynamics = assemble(
             chain.into_bodies(),
             opt,
@@ -470,7 +482,7 @@ impl BistableFile {
                 channels: [0, 1],
                 hold: self.tether.hold(),
             }],
-            trailing_edges,
+            fin_loads,
         )?;
         let actuators = vec![Actuator {
             body: spine_end,

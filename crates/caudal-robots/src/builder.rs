@@ -10,9 +10,13 @@ use crate::error::{check_positive, check_range, RobotError};
 use crate::gait::{GaitKind, GaitSpec};
 use crate::model::{fin_trailing_edge, BuildOptions};
 use crate::spec::{FinSpec, FluidSpec, JointModel, ServoSpec};
+use caudal_core::foil::FoilConfig;
 use caudal_core::hydro::{drag_factor, strip_added_mass};
 use caudal_core::mechanism::FiveBar;
-use caudal_core::{BaseMode, Body, BodyFluid, Dynamics, Joint, Model, Servo, Tether, TrailingEdge};
+use caudal_core::multibody::plate_added_mass;
+use caudal_core::{
+    BaseMode, Body, BodyFluid, Dynamics, Joint, Model, Servo, Tether, TrailingEdge, VortexFin,
+};
 use serde::Deserialize;
 
 /// The factor that switches every fluid load off in vacuum (density 0).
@@ -208,6 +212,100 @@ pub enum StripLumping {
     Midpoint,
 }
 
+/// How a fin's fluid loads are modelled (`fin.fluid`).
+#[derive(Clone, Copy, Debug, Deserialize, serde::Serialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum FinFluid {
+    /// Quasi-steady strips: Morison drag and strip added mass (eq. 3.17), the thesis's model.
+    #[default]
+    Strip,
+    /// The unsteady lumped-vortex model of the fin's camber line with a free wake
+    /// ([`caudal_core::foil`]), times the local span and a finite-span factor.
+    Vortex,
+}
+
+/// `[fin.vortex]`: settings of the vortex fin (`fin.fluid = "vortex"`).
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct VortexFinSpec {
+    /// Panels per fin segment.
+    pub panels_per_segment: usize,
+    /// Foil steps (shed wake vortices) per beat cycle: the loads are held between steps.
+    pub steps_per_cycle: usize,
+    /// Beat cycles of wake kept behind the fin (older vortices are dropped).
+    pub wake_cycles: f64,
+    /// Factor on the 2-D loads per span for the fin's finite span; default `AR/(AR+2)`
+    /// (the lifting-line lift slope's ratio to 2-D), `AR = b²/S` with `b` the larger span.
+    pub load_factor: Option<f64>,
+    /// Core radius of the wake vortices as a fraction of the fin's length (Scully core).
+    pub core_radius_chords: f64,
+}
+
+impl Default for VortexFinSpec {
+    fn default() -> Self {
+        Self {
+            panels_per_segment: 2,
+            steps_per_cycle: 200,
+            wake_cycles: 2.0,
+            load_factor: None,
+            core_radius_chords: 0.02,
+        }
+    }
+}
+
+impl VortexFinSpec {
+    /// Check every value against its allowed range (`fin.vortex.*`), and that the trailing-edge
+    /// term is off with a vortex fin (its wake already sheds the momentum).
+    pub fn validate(&self, fluid: FinFluid, trailing_edge: f64) -> Result<(), RobotError> {
+        let count = |field: &str, v: usize, lo: usize, hi: usize| {
+            if (lo..=hi).contains(&v) {
+                Ok(())
+            } else {
+                Err(RobotError::field(
+                    field,
+                    v as f64,
+                    format!("{lo} ≤ {field} ≤ {hi}"),
+                ))
+            }
+        };
+        count(
+            "fin.vortex.panels_per_segment",
+            self.panels_per_segment,
+            1,
+            16,
+        )?;
+        count("fin.vortex.steps_per_cycle", self.steps_per_cycle, 10, 5000)?;
+        check_range("fin.vortex.wake_cycles", self.wake_cycles, 0.1, 50.0)?;
+        check_range(
+            "fin.vortex.core_radius_chords",
+            self.core_radius_chords,
+            0.0,
+            0.5,
+        )?;
+        if let Some(k) = self.load_factor {
+            check_positive("fin.vortex.load_factor", k, 1.0)?;
+        }
+        if fluid == FinFluid::Vortex && trailing_edge > 0.0 {
+            return Err(RobotError::field(
+                "fin.trailing_edge_coefficient",
+                trailing_edge,
+                "0 with fin.fluid = \"vortex\" (the vortex wake already sheds the momentum)",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The fluid loads a fin adds beside its bodies' own: Lighthill's trailing edge and the
+/// vortex fin, each when asked for.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FinLoads {
+    /// Trailing edges.
+    pub trailing_edges: Vec<TrailingEdge>,
+    /// Vortex fins.
+    pub vortex_fins: Vec<VortexFin>,
+}
+
 /// A trapezoid plate fin cut into `segments` equal strips joined by torsional springs
 /// `k = E I / ℓ` (eq. 3.19) with damping `c k` (eq. 3.20), as in Fig. 3.15.
 #[derive(Clone, Debug, PartialEq)]
@@ -236,6 +334,10 @@ pub struct FinBuilder {
     pub trailing_edge_coefficient: f64,
     /// Where a strip's mass and span sit.
     pub lumping: StripLumping,
+    /// Fluid model.
+    pub fluid: FinFluid,
+    /// Vortex-fin settings (with [`FinFluid::Vortex`]).
+    pub vortex: VortexFinSpec,
 }
 
 impl FinBuilder {
@@ -249,10 +351,26 @@ impl FinBuilder {
         self.density * self.thickness * 0.5 * (self.root_span + self.tip_span) * self.length
     }
 
+    /// Finite-span factor of the vortex fin's 2-D loads.
+    pub fn vortex_load_factor(&self) -> f64 {
+        self.vortex.load_factor.unwrap_or_else(|| {
+            let b = self.root_span.max(self.tip_span);
+            let area = 0.5 * (self.root_span + self.tip_span) * self.length;
+            let ar = b * b / area;
+            ar / (ar + 2.0)
+        })
+    }
+
     /// Append the strips behind the last body of `chain` (its first strip's index is the
-    /// chain's length before) and return the trailing edge (Lighthill's term) if it is on.
-    pub fn attach(&self, chain: &mut BodyChain, fluid_density: f64) -> Vec<TrailingEdge> {
+    /// chain's length before) and return the loads beside the strips': the trailing edge
+    /// (Lighthill's term) if it is on, the vortex fin if asked for (its bodies then carry the
+    /// flat plate's lumped added mass and no lateral drag; see [`caudal_core::multibody`]).
+    /// `frequency_hz` sets the vortex fin's step interval.
+    pub fn attach(&self, chain: &mut BodyChain, fluid_density: f64, frequency_hz: f64) -> FinLoads {
+        let first = chain.len();
         let q = self.segments;
+        let vortex = self.fluid == FinFluid::Vortex && fluid_density > 0.0;
+        let lf = self.vortex_load_factor();
         let zeta = self.length / q as f64;
         let span = |s: f64| self.span(s);
         let t = self.thickness;
@@ -274,6 +392,21 @@ impl FinBuilder {
                 }
                 StripLumping::Midpoint => (0.5 * zeta, 0.5 * (ha + hb), mass * zeta * zeta / 12.0),
             };
+            let mut fluid = Segment::strip_fluid(
+                fluid_density,
+                0.0,
+                self.drag_coefficient,
+                area, // eq. (3.17)
+                h_strip,
+                zeta,
+                self.added_mass_coefficient,
+            );
+            if vortex {
+                let (s0, s1) = (i as f64 * zeta, (i + 1) as f64 * zeta);
+                fluid.drag_y = 0.0;
+                fluid.added_y =
+                    lf * 0.5 * (ha + hb) * plate_added_mass(fluid_density, self.length, s0, s1);
+            }
             chain.push(Segment {
                 name: format!("fin{}", i + 1),
                 mass,
@@ -285,24 +418,43 @@ impl FinBuilder {
                     damping: self.damping_s * k, // eq. (3.20)
                     rest: 0.0,
                 },
-                fluid: Segment::strip_fluid(
-                    fluid_density,
-                    0.0,
-                    self.drag_coefficient,
-                    area, // eq. (3.17)
-                    h_strip,
-                    zeta,
-                    self.added_mass_coefficient,
-                ),
+                fluid,
             });
         }
-        fin_trailing_edge(
-            chain.last(),
-            [-zeta, 0.0],
-            fluid_density,
-            self.tip_span,
-            self.trailing_edge_coefficient,
-        )
+        let mut vortex_fins = Vec::new();
+        if vortex {
+            let v = &self.vortex;
+            let ppb = v.panels_per_segment;
+            let n = q * ppb;
+            let panel = self.length / n as f64;
+            let spans = (0..n)
+                .map(|j| lf * self.span((j as f64 + 0.5) * panel))
+                .collect();
+            let wake = (v.wake_cycles * v.steps_per_cycle as f64).ceil() as usize;
+            let mut config = FoilConfig::new(n, fluid_density, [0.0, 0.0], self.length);
+            config.core = caudal_core::foil::VortexCore::Scully {
+                radius: v.core_radius_chords * self.length,
+            };
+            config.planned_steps = wake + 2;
+            vortex_fins.push(VortexFin {
+                bodies: (first..first + q).collect(),
+                panels_per_body: ppb,
+                spans,
+                interval: 1.0 / (frequency_hz.max(1e-3) * v.steps_per_cycle as f64),
+                wake_vortices: wake,
+                config,
+            });
+        }
+        FinLoads {
+            trailing_edges: fin_trailing_edge(
+                chain.last(),
+                [-zeta, 0.0],
+                fluid_density,
+                self.tip_span,
+                self.trailing_edge_coefficient,
+            ),
+            vortex_fins,
+        }
     }
 }
 
@@ -322,6 +474,8 @@ impl FinSpec {
             added_mass_coefficient: self.added_mass_coefficient,
             trailing_edge_coefficient: self.trailing_edge_coefficient,
             lumping: StripLumping::Centroid,
+            fluid: self.fluid,
+            vortex: self.vortex,
         }
     }
 }
@@ -530,8 +684,12 @@ pub fn assemble(
     opt: &BuildOptions,
     fluid: &FluidSpec,
     tethers: Vec<Tether>,
-    trailing_edges: Vec<TrailingEdge>,
+    fin: FinLoads,
 ) -> Result<Dynamics, RobotError> {
+    let FinLoads {
+        trailing_edges,
+        vortex_fins,
+    } = fin;
     let current = opt.current_m_s.unwrap_or(fluid.current_m_s);
     Ok(Dynamics::new(Model {
         bodies,
@@ -545,6 +703,7 @@ pub fn assemble(
         point_loads: Vec::new(),
         tethers,
         trailing_edges,
+        vortex_fins,
     })?)
 }
 

@@ -165,14 +165,8 @@ pub fn build(f: &RobotFile, opt: &BuildOptions) -> Result<RobotModel, RobotError
         });
     }
     let fin_first_body = chain.len();
-    let trailing_edges = fin_builder(f).attach(&mut chain, rho);
-    let dynamics = assemble(
-        chain.into_bodies(),
-        opt,
-        &f.fluid,
-        Vec::new(),
-        trailing_edges,
-    )?;
+    let fin_loads = fin_builder(f).attach(&mut chain, rho, g.frequency_hz);
+    let dynamics = assemble(chain.into_bodies(), opt, &f.fluid, Vec::new(), fin_loads)?;
     let gait: Box<dyn Gait> = match g.kind {
         GaitKind::Cpg | GaitKind::Stroke | GaitKind::Monostable | GaitKind::Bistable => {
             // Steering (amplitude, bias) acts on the joints of each role, within their ranges.

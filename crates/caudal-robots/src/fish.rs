@@ -14,7 +14,7 @@
 //! the power is recomputed at every sample by a [`StaticPowerProbe`] and replaces the engine's.
 
 use crate::builder::{
-    assemble, check_gait, servo_of, BodyChain, FiveBarSpec, HeadBuilder, Segment,
+    assemble, check_gait, servo_of, BodyChain, FinLoads, FiveBarSpec, HeadBuilder, Segment,
 };
 use crate::error::{check_positive, check_range, RobotError};
 use crate::gait::{GaitKind, GaitSpec};
@@ -579,15 +579,17 @@ impl FishFile {
                 f.added_mass_coefficient,
             ),
         });
-        let trailing_edges =
-            fin_trailing_edge(fin, [-l2, 0.0], rho, f.span_m, f.trailing_edge_coefficient);
-        let dynamics = assemble(
-            chain.into_bodies(),
-            opt,
-            &self.fluid,
-            Vec::new(),
-            trailing_edges,
-        )?;
+        let fin_loads = FinLoads {
+            trailing_edges: fin_trailing_edge(
+                fin,
+                [-l2, 0.0],
+                rho,
+                f.span_m,
+                f.trailing_edge_coefficient,
+            ),
+            vortex_fins: Vec::new(),
+        };
+        let dynamics = assemble(chain.into_bodies(), opt, &self.fluid, Vec::new(), fin_loads)?;
         let actuators = vec![Actuator {
             body: plate,
             servo,

@@ -144,14 +144,8 @@ impl RigidTailFile {
             },
         });
         let fin_first_body = chain.len();
-        let trailing_edges = self.fin.builder().attach(&mut chain, rho);
-        let dynamics = assemble(
-            chain.into_bodies(),
-            opt,
-            &self.fluid,
-            Vec::new(),
-            trailing_edges,
-        )?;
+        let fin_loads = self.fin.builder().attach(&mut chain, rho, g.frequency_hz);
+        let dynamics = assemble(chain.into_bodies(), opt, &self.fluid, Vec::new(), fin_loads)?;
         let gait = Cpg::new(CpgParams {
             frequency: g.frequency_hz,
             amplitude: vec![amp],

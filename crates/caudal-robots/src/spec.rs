@@ -192,6 +192,13 @@ pub struct FinSpec {
     /// loads do; 1 is slender-body theory.
     #[serde(default)]
     pub trailing_edge_coefficient: f64,
+    /// Fluid model of the fin: `"strip"` (default, the thesis's Morison strips) or
+    /// `"vortex"` (the unsteady vortex model, settings in `[fin.vortex]`).
+    #[serde(default)]
+    pub fluid: crate::builder::FinFluid,
+    /// `[fin.vortex]`: settings of the vortex fin.
+    #[serde(default)]
+    pub vortex: crate::builder::VortexFinSpec,
 }
 
 impl FinSpec {
@@ -219,6 +226,8 @@ impl FinSpec {
             10.0,
         )?;
         crate::model::check_trailing_edge(self.trailing_edge_coefficient)?;
+        self.vortex
+            .validate(self.fluid, self.trailing_edge_coefficient)?;
         Ok(())
     }
 }

@@ -4,9 +4,10 @@
 //! dotted path into the robot file (`fin.length_m`, `tail.drag_coefficient`, `gait.bias_deg`)
 //! or one of the aliases `amplitude_deg`, `frequency_hz`, `phase_lag_deg`, `bias_deg`
 //! (`gait.*`), `current_m_s` (`fluid.current_m_s`) and `duration_s` (`simulation.duration_s`),
-//! plus two derived keys: `fin.area_m2` (keeps the fin's area: `L2 = 2S/L − L1`, Sec. 3.6) and
+//! plus derived keys: `fin.area_m2` (keeps the fin's area: `L2 = 2S/L − L1`, Sec. 3.6),
 //! `undulating_joints` (rebuilds the tail with that many undulating joints at the same tail
-//! length, Sec. 3.5). `duration_cycles` (in `[set]` or as a parameter) runs each case for that
+//! length, Sec. 3.5), `bistable` (the bistable fish's mode, 0 or 1) and `fin_vortex` (the fin's
+//! fluid model: 0 = `fin.fluid = "strip"`, 1 = `"vortex"`). `duration_cycles` (in `[set]` or as a parameter) runs each case for that
 //! many beat periods of its own frequency instead of fixed seconds (`duration_s = cycles / f`),
 //! so that low and high frequencies get the same number of beats to settle; it excludes
 //! `duration_s`. Case `k` is a pure function of the study and `k` (row-major over the
@@ -474,6 +475,21 @@ impl Study {
                         g.insert("kind".into(), toml::Value::String(kind.into()));
                     } else {
                         return Err(bad("bistable", "a robot file with a [gait] table"));
+                    }
+                }
+                // The fin's fluid model: 0 = quasi-steady strips, 1 = the unsteady vortex fin.
+                "fin_vortex" => {
+                    let fluid = if *v == 0.0 {
+                        "strip"
+                    } else if *v == 1.0 {
+                        "vortex"
+                    } else {
+                        return Err(bad("fin_vortex", "0 (strip) or 1 (vortex)"));
+                    };
+                    if let Some(toml::Value::Table(f)) = t.get_mut("fin") {
+                        f.insert("fluid".into(), toml::Value::String(fluid.into()));
+                    } else {
+                        return Err(bad("fin_vortex", "a robot file with a [fin] table"));
                     }
                 }
                 _ => set_path(&mut t, alias(k), *v)?,

@@ -12,6 +12,9 @@
 //! sums, so the inner loop does no allocation.
 
 mod constraint;
+mod vortex;
+
+pub use vortex::{plate_added_mass, VortexFin, VortexSnapshot};
 
 use crate::actuator::Servo;
 use crate::hydro::BodyFluid;
@@ -113,6 +116,8 @@ pub struct Model {
     pub tethers: Vec<Tether>,
     /// Trailing edges that shed lateral momentum into the wake (Lighthill's reactive term).
     pub trailing_edges: Vec<TrailingEdge>,
+    /// Fins whose fluid loads come from the unsteady vortex model ([`VortexFin`]).
+    pub vortex_fins: Vec<VortexFin>,
 }
 
 /// The trailing edge of a slender body chain, where the fluid's lateral momentum leaves the
@@ -231,6 +236,14 @@ pub enum ModelError {
     BadTether {
         /// Body index.
         body: usize,
+    },
+    /// A vortex fin that is not a chain of existing bodies or whose panels do not add up.
+    #[error("vortex fin {fin}: {reason}")]
+    BadVortexFin {
+        /// Index of the fin.
+        fin: usize,
+        /// What is wrong.
+        reason: String,
     },
     /// A trailing edge on a body that does not exist.
     #[error("a trailing edge is on body {body}, which the model does not have")]
@@ -402,6 +415,8 @@ pub struct Dynamics {
     penalized: bool,
     /// Rows of the tethers held exactly.
     con: constraint::Constraints,
+    /// Run-time state of the vortex fins.
+    vortex: Vec<vortex::VortexState>,
 }
 
 impl Dynamics {
@@ -488,6 +503,7 @@ impl Dynamics {
         if let Some(te) = model.trailing_edges.iter().find(|e| e.body >= nb) {
             return Err(ModelError::BadTrailingEdge { body: te.body });
         }
+        let vortex = vortex::states(&model)?;
         let tethered = model.tethers.iter().any(|t| t.hold.penalty().is_some());
         let holds: Vec<Hold> = model.tethers.iter().map(|t| t.hold).collect();
         let mut tether_path = Vec::new();
@@ -541,6 +557,7 @@ impl Dynamics {
             tether_force: vec![[0.0; 2]; model.tethers.len()],
             penalized: tethered,
             con: constraint::Constraints::new(&holds, nd),
+            vortex,
             model,
         })
     }
@@ -854,6 +871,9 @@ impl Dynamics {
             let l = &mut self.loads[te.body];
             l.f_ext = add(l.f_ext, f);
             l.tau_ext += cross(sub(at, st.r), f);
+        }
+        if !self.vortex.is_empty() {
+            self.add_vortex_loads();
         }
     }
 

@@ -230,6 +230,14 @@ pub enum SimError {
     /// Stepped before [`Simulator::reset`] (or a checkpoint of another model restored).
     #[error("the simulator was not reset before stepping (call reset first)")]
     NotStarted,
+    /// The vortex model of a fin failed (a panel of zero length, a non-finite state).
+    #[error("vortex fin at t = {time} s: {message}")]
+    Fluid {
+        /// Time.
+        time: f64,
+        /// What failed.
+        message: String,
+    },
     /// Bad option.
     #[error("option {field} = {value} is out of range ({allowed})")]
     BadOption {
@@ -371,6 +379,23 @@ impl<G: Gait> System<G> {
             v[i] += response[0][i] - response[1][i];
         }
         Ok(())
+    }
+}
+
+impl<G: Gait> System<G> {
+    /// Step the vortex fins to `(t, y)` (an accepted step's end) and hold their new loads.
+    fn advance_vortex(&mut self, t: f64, y: &[f64]) -> Result<(), SimError> {
+        let nd = self.nd;
+        let (q, rest) = y.split_at(nd);
+        let (v, rest) = rest.split_at(nd);
+        self.gait.commands(t, &rest[..self.ng], &mut self.cmd);
+        self.dynamics.kinematics(q, v, None, &self.cmd);
+        self.dynamics
+            .advance_vortex(t)
+            .map_err(|e| SimError::Fluid {
+                time: t,
+                message: e.to_string(),
+            })
     }
 }
 
@@ -546,6 +571,8 @@ pub struct Checkpoint {
     /// With [`Sampling::Interpolate`]: the last step's start time, size, state and derivative,
     /// for the samples still to be taken inside it.
     dense: Option<(f64, f64, Vec<f64>, Vec<f64>)>,
+    /// The vortex fins' wakes and held loads.
+    vortex: Vec<crate::multibody::VortexSnapshot>,
 }
 
 impl Checkpoint {
@@ -782,6 +809,7 @@ impl<G: Gait> Simulator<G> {
         }
         self.y[..nd].copy_from_slice(q0);
         self.y[nd..2 * nd].copy_from_slice(v0);
+        self.sys.dynamics.reset_vortex();
         let ng = self.sys.ng;
         self.sys.gait.init(&mut self.y[2 * nd..2 * nd + ng]);
         for e in &mut self.y[2 * nd + ng..] {
@@ -805,7 +833,15 @@ impl<G: Gait> Simulator<G> {
             self.dt_out.is_finite() && self.dt_out > 0.0,
             "a finite gait period",
         )?;
-        self.h_max = match opt.sampling {
+        // With vortex fins samples end steps: the fins' hold already caps the step below the
+        // sample interval, and interpolated samples of their held, stepwise loads showed
+        // spurious constraint-force spikes (docs/assumptions.md).
+        let sampling = if self.sys.dynamics.has_vortex_fins() {
+            Sampling::Step
+        } else {
+            opt.sampling
+        };
+        self.h_max = match sampling {
             Sampling::Step => opt.max_step.unwrap_or(self.dt_out).min(self.dt_out),
             // Samples do not bound interpolating steps; a tenth of a period does by default.
             Sampling::Interpolate => opt
@@ -813,11 +849,16 @@ impl<G: Gait> Simulator<G> {
                 .unwrap_or(0.1 * self.sys.gait.period())
                 .min(0.1 * self.sys.gait.period()),
         };
+        // A vortex fin's loads are held between its steps, which end engine steps: no engine
+        // step may be longer than the hold.
+        if let Some(hold) = self.sys.dynamics.vortex_interval() {
+            self.h_max = self.h_max.min(hold);
+        }
         self.h = match self.fixed_step {
             Some(h) => h.min(self.h_max),
             None => (1e-3f64).min(self.h_max),
         };
-        self.dense = match opt.sampling {
+        self.dense = match sampling {
             Sampling::Step => None,
             Sampling::Interpolate => {
                 let n = self.y.len();
@@ -893,6 +934,7 @@ impl<G: Gait> Simulator<G> {
                 .as_deref()
                 .filter(|d| d.pending)
                 .map(|d| (d.t0, d.h, self.y1.clone(), d.f0.clone())),
+            vortex: self.sys.dynamics.save_vortex(),
         }
     }
     /// Go back to a checkpoint of this simulator.
@@ -907,6 +949,7 @@ impl<G: Gait> Simulator<G> {
         self.h = c.h;
         self.k_out = c.k_out;
         self.y.copy_from_slice(&c.y);
+        self.sys.dynamics.load_vortex(&c.vortex);
         self.steps = c.stats.steps;
         self.rejected = c.stats.rejected;
         self.just_rejected = false;
@@ -1147,6 +1190,9 @@ impl<G: Gait> Simulator<G> {
                     d.h = self.t - t0;
                     d.pending = true;
                     d.f1_ready = false;
+                }
+                if self.sys.dynamics.has_vortex_fins() {
+                    self.sys.advance_vortex(self.t, &self.y)?;
                 }
                 break;
             } else {

@@ -163,6 +163,7 @@ pub fn tree_model(fluid: f64) -> Model {
         point_loads: Vec::new(),
         tethers: Vec::new(),
         trailing_edges: Vec::new(),
+        vortex_fins: Vec::new(),
     }
 }
 
