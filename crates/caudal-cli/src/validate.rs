@@ -39,6 +39,20 @@ pub struct Args {
     /// compare them against every speed reference (docs/assumptions.md).
     #[arg(long)]
     calibrate: bool,
+    /// Bistable fish: the caudal fin's fluid model (`strip`: the thesis's quasi-steady Morison
+    /// strips, the file's default; `vortex`: the unsteady vortex fin, `fin.fluid = "vortex"`).
+    /// With `vortex`, `--markdown` writes its own section beside the strip one.
+    #[arg(long, value_enum)]
+    fin_fluid: Option<FinFluidArg>,
+}
+
+/// The fin's fluid model for `--fin-fluid`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum FinFluidArg {
+    /// Quasi-steady Morison strips.
+    Strip,
+    /// The unsteady vortex fin.
+    Vortex,
 }
 
 /// Run the command.
@@ -55,9 +69,13 @@ pub fn run(a: Args) -> Result<()> {
             };
             crate::validate_fish::run(&a.robots, &o)
         }
-        "bistable-fish" => {
-            crate::validate_bistable::run(&a.robots, a.quick, a.json, a.markdown.as_deref())
-        }
+        "bistable-fish" => crate::validate_bistable::run(
+            &a.robots,
+            a.quick,
+            a.json,
+            a.markdown.as_deref(),
+            a.fin_fluid,
+        ),
         other => Err(UserError(format!(
             "unknown robot '{other}' for validate: allowed values are: tadpole, stiffness-fish, bistable-fish"
         ))
