@@ -5,7 +5,7 @@
 //! and samples with one [`read_feedback`](ServoBus::read_feedback) per cycle. Values are SI
 //! (rad, rad/s, A, V, °C) and slices run parallel to `ids()`. The trait is object safe, so a
 //! runtime can hold a `Box<dyn ServoBus>` and not care whether real servos
-//! or simulated ones sit behind it.
+//! ([`DynamixelBus`](crate::DynamixelBus)) or simulated ones sit behind it.
 
 use crate::protocol::{DecodeError, EncodeError};
 
