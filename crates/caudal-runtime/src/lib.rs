@@ -10,11 +10,34 @@
 //!   addresses and the conversions between register values and SI units;
 //! * [`bus`]: the [`ServoBus`] trait, [`ServoFeedback`] and [`BusError`];
 //! * [`dynamixel`]: [`DynamixelBus`], X-series servos on a serial port (a U2D2 or any
-//!   USB–RS485 adapter).
+//!   USB–RS485 adapter);
+//! * [`virtual_bus`] (Unix): [`VirtualBus`], simulated X-series servos on a pseudo-terminal,
+//!   for tests and for running the runtime without hardware.
+//!
+//! ```no_run
+//! use caudal_runtime::{DynamixelBus, ServoBus, ServoFeedback};
+//! use std::time::Duration;
+//!
+//! # fn main() -> Result<(), caudal_runtime::BusError> {
+//! let mut bus = DynamixelBus::open("/dev/ttyUSB0", 1_000_000, vec![1, 2, 3], Duration::from_millis(10))?;
+//! bus.set_torque(true)?;
+//! let mut feedback = [ServoFeedback::default(); 3];
+//! bus.write_goals(&[0.0, 0.2, -0.2])?;
+//! bus.read_feedback(&mut feedback)?;
+//! println!("servo 1 at {:.3} rad", feedback[0].position_rad);
+//! # Ok(())
+//! # }
+//! ```
 
 pub mod bus;
 pub mod dynamixel;
 pub mod protocol;
+#[cfg(unix)]
+pub mod virtual_bus;
 
 pub use bus::{BusError, ServoBus, ServoFeedback};
 pub use dynamixel::{DynamixelBus, HostStats, PingInfo};
+#[cfg(unix)]
+pub use virtual_bus::{
+    VirtualBus, VirtualBusHandle, VirtualConfig, VirtualServoState, VirtualStats,
+};
