@@ -13,6 +13,7 @@ mod plot;
 mod reach;
 mod reach_spine;
 mod report;
+mod run;
 mod simulate;
 mod stiffness;
 mod sweep;
@@ -70,6 +71,11 @@ enum Command {
     Report(report::Args),
     /// Synthetic pool recordings of a simulated robot (Motive take, load-cell and power logs).
     SynthesizePool(synthesize::Args),
+    /// Drive a robot in real time: the file's gait to the digital twin or a servo bus, with
+    /// telemetry `caudal analyze` reads.
+    Run(run::Args),
+    /// Simulated Dynamixel servos on a pseudo-terminal: prints its path, answers until stopped.
+    VirtualBus(run::VirtualArgs),
 }
 
 /// An error the user can fix (bad file, bad option): exit code 2.
@@ -129,6 +135,8 @@ fn main() -> ExitCode {
         Command::Compare(a) => compare::run(a),
         Command::Report(a) => report::run(a),
         Command::SynthesizePool(a) => synthesize::run(a),
+        Command::Run(a) => run::run(a),
+        Command::VirtualBus(a) => run::virtual_bus(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

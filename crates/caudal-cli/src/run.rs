@@ -1,0 +1,547 @@
+//! `caudal run` and `caudal virtual-bus` (issue 15, first part): the robot runtime's
+//! real-time loop. The "laptop" side runs the robot file's gait (the CPG of eq. 3.1) at a
+//! fixed rate, clips every joint goal to the robot file's joint range and the servos' no-load
+//! speed before anything is sent (a clipped goal is counted, never sent as asked), and sends
+//! one goal per joint per cycle to a robot:
+//!
+//! - `twin` (default): the engine with the servo joint model, its joints fed the goals through
+//!   a direct gait and stepped in lock-step with the loop (the digital twin);
+//! - `dynamixel`: servos on a Dynamixel Protocol 2.0 bus (`--port`), ids 1…n in joint order
+//!   (`caudal_runtime::dynamixel::DynamixelBus`; `caudal virtual-bus` gives a simulated bus).
+//!
+//! Deadline misses and loop jitter are counted. A watchdog turns the torque off when no goal
+//! went out for `--watchdog-s`. Telemetry goes into `--out` (docs/experiments.md): `run.toml`,
+//! `pose.csv` (the head's pose: the twin's; a real robot has none without motion capture),
+//! `power.csv` (voltage and current per servo), `joints.csv` (commanded and measured angles)
+//! and `loop.csv` (timing), flushed every second so a killed run keeps its data. Chain robots
+//! (the tadpole) only, for now.
+
+use crate::UserError;
+use anyhow::{Context, Result};
+use caudal_core::{Command, Gait, JointCommand, Simulator};
+use caudal_robots::spec::JointModel;
+use caudal_robots::{load_robot, BuildOptions, GaitKind, RobotFile};
+use caudal_runtime::bus::{ServoBus, ServoFeedback};
+use caudal_runtime::dynamixel::DynamixelBus;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// Which robot the loop drives.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum RobotArg {
+    /// The digital twin: the engine stepped in real time.
+    Twin,
+    /// Servos on a Dynamixel Protocol 2.0 bus (`--port`).
+    Dynamixel,
+}
+
+/// Options of `caudal run`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Robot file (TOML); its `[gait]` is what the loop runs.
+    robot: PathBuf,
+    /// Which robot to drive.
+    #[arg(long = "robot", value_enum, default_value = "twin")]
+    target: RobotArg,
+    /// Serial port of the servo bus (`--robot dynamixel`), e.g. /dev/ttyUSB0 or the path
+    /// `caudal virtual-bus` prints.
+    #[arg(long)]
+    port: Option<String>,
+    /// Baud rate of the servo bus.
+    #[arg(long, default_value_t = 1_000_000)]
+    baud: u32,
+    /// Loop rate, Hz.
+    #[arg(long, default_value_t = 100.0)]
+    rate_hz: f64,
+    /// How long to run, s.
+    #[arg(long, default_value_t = 10.0)]
+    duration_s: f64,
+    /// Torque off when no goal went out for this long, s.
+    #[arg(long, default_value_t = 0.1)]
+    watchdog_s: f64,
+    /// Folder for the telemetry (created).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Print one JSON object with the loop's statistics.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Options of `caudal virtual-bus`.
+#[derive(clap::Args)]
+pub struct VirtualArgs {
+    /// Robot file: one simulated X-series servo per joint, ids 1…n.
+    robot: PathBuf,
+}
+
+/// Joint limits of a chain robot: range (rad) and speed (rad/s) per joint.
+struct Limits {
+    range: Vec<f64>,
+    speed: f64,
+}
+
+fn chain_file(path: &Path) -> Result<(caudal_robots::Robot, RobotFile)> {
+    let robot = load_robot(path).map_err(|e| UserError(e.to_string()))?;
+    let file = robot.get::<RobotFile>().cloned().ok_or_else(|| {
+        UserError(format!(
+            "{}: caudal run drives chain robots (the tadpole) for now; '{}' is another kind",
+            path.display(),
+            robot.name()
+        ))
+    })?;
+    Ok((robot, file))
+}
+
+/// The digital twin: the servo joint model following direct joint targets.
+struct Twin {
+    sim: Simulator<Box<dyn Gait>>,
+    bodies: Vec<usize>,
+    supply_v: f64,
+    idle_a: f64,
+}
+
+impl Twin {
+    fn new(robot: &caudal_robots::Robot) -> Result<Self> {
+        let mut gait = robot.gait().clone();
+        gait.kind = GaitKind::Direct;
+        gait.bias_deg = 0.0;
+        // The twin's targets pass a fast filter only (the servo's own loop does the rest).
+        gait.lambda_bias_per_s = gait.lambda_bias_per_s.max(200.0);
+        let m = robot
+            .build(&BuildOptions {
+                gait,
+                thrust_test: false,
+                current_m_s: None,
+                joint_model: Some(JointModel::Servo),
+            })
+            .map_err(|e| UserError(e.to_string()))?;
+        let bodies = m.actuators.iter().map(|a| a.body).collect();
+        let file = robot.get::<RobotFile>().context("a chain robot")?;
+        let mut sim = Simulator::new(m.dynamics, m.gait, m.actuators)?;
+        sim.reset(&m.q0, &m.v0, &m.sim)?;
+        sim.set_stop_time(None);
+        Ok(Self {
+            sim,
+            bodies,
+            supply_v: file.servo.supply_voltage_v,
+            idle_a: file.servo.idle_current_a,
+        })
+    }
+}
+
+/// What the loop talks to.
+enum Link {
+    Twin(Box<Twin>),
+    Bus(Box<dyn ServoBus>),
+}
+
+impl Link {
+    fn send(&mut self, goals: &[f64]) -> Result<()> {
+        match self {
+            Link::Twin(t) => t
+                .sim
+                .steer(&Command::JointTargets(goals.to_vec()))
+                .map_err(|e| anyhow::anyhow!("twin: {e}")),
+            Link::Bus(b) => Ok(b.write_goals(goals)?),
+        }
+    }
+    /// Advance the twin to `t` and read the servos.
+    fn read(&mut self, t: f64, out: &mut [ServoFeedback]) -> Result<Option<[f64; 3]>> {
+        match self {
+            Link::Twin(tw) => {
+                tw.sim.advance_to(t)?;
+                let o = tw.sim.observation()?;
+                let torques = o.joint_torques();
+                let n = tw.bodies.len() as f64;
+                let mech: Vec<f64> = tw
+                    .bodies
+                    .iter()
+                    .map(|&b| (torques[b] * o.joint_rate(b)).abs())
+                    .collect();
+                let total: f64 = mech.iter().sum();
+                // Electrical power split by each servo's share of the mechanical power.
+                let extra = (o.electrical_power() - n * tw.supply_v * tw.idle_a).max(0.0);
+                for (k, &b) in tw.bodies.iter().enumerate() {
+                    let share = if total > 0.0 {
+                        mech[k] / total
+                    } else {
+                        1.0 / n
+                    };
+                    out[k] = ServoFeedback {
+                        position_rad: o.joint_angle(b),
+                        velocity_rad_s: o.joint_rate(b),
+                        current_a: tw.idle_a + share * extra / tw.supply_v,
+                        voltage_v: tw.supply_v,
+                        temperature_c: 30.0,
+                        error_status: 0,
+                    };
+                }
+                Ok(Some(o.head_pose()))
+            }
+            Link::Bus(b) => {
+                b.read_feedback(out)?;
+                Ok(None)
+            }
+        }
+    }
+    fn torque(&mut self, on: bool) -> Result<()> {
+        match self {
+            Link::Twin(_) => Ok(()),
+            Link::Bus(b) => Ok(b.set_torque(on)?),
+        }
+    }
+}
+
+/// Telemetry files of a run, flushed every second.
+struct Telemetry {
+    joints: std::io::BufWriter<std::fs::File>,
+    power: std::io::BufWriter<std::fs::File>,
+    pose: Option<std::io::BufWriter<std::fs::File>>,
+    timing: std::io::BufWriter<std::fs::File>,
+    last_flush: Instant,
+}
+
+impl Telemetry {
+    fn create(dir: &Path, n: usize, with_pose: bool) -> Result<Self> {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        let file = |name: &str| -> Result<std::io::BufWriter<std::fs::File>> {
+            let p = dir.join(name);
+            Ok(std::io::BufWriter::new(
+                std::fs::File::create(&p).with_context(|| format!("creating {}", p.display()))?,
+            ))
+        };
+        let mut joints = file("joints.csv")?;
+        let mut power = file("power.csv")?;
+        let mut timing = file("loop.csv")?;
+        let mut head = String::from("t_s");
+        let mut phead = String::from("t_s");
+        for k in 1..=n {
+            head.push_str(&format!(
+                ",command_{k}_deg,clipped_{k},measured_{k}_deg,rate_{k}_deg_s"
+            ));
+            phead.push_str(&format!(",voltage_{k}_v,current_{k}_a"));
+        }
+        writeln!(joints, "{head}")?;
+        writeln!(power, "{phead}")?;
+        writeln!(timing, "t_s,jitter_ms,work_ms,missed")?;
+        let pose = if with_pose {
+            let mut p = file("pose.csv")?;
+            writeln!(p, "t_s,x_m,y_m,yaw_deg")?;
+            Some(p)
+        } else {
+            None
+        };
+        Ok(Self {
+            joints,
+            power,
+            pose,
+            timing,
+            last_flush: Instant::now(),
+        })
+    }
+
+    fn flush_now(&mut self) -> Result<()> {
+        self.joints.flush()?;
+        self.power.flush()?;
+        self.timing.flush()?;
+        if let Some(p) = &mut self.pose {
+            p.flush()?;
+        }
+        self.last_flush = Instant::now();
+        Ok(())
+    }
+
+    fn maybe_flush(&mut self) -> Result<()> {
+        if self.last_flush.elapsed() >= Duration::from_secs(1) {
+            self.flush_now()?;
+        }
+        Ok(())
+    }
+}
+
+/// `run.toml` of the telemetry folder: the conditions `caudal analyze` reads.
+fn write_run_toml(
+    dir: &Path,
+    robot_path: &Path,
+    robot: &caudal_robots::Robot,
+    duration: f64,
+) -> Result<()> {
+    let g = robot.gait();
+    let m = robot
+        .build(&BuildOptions {
+            gait: g.clone(),
+            thrust_test: false,
+            current_m_s: None,
+            joint_model: None,
+        })
+        .map_err(|e| UserError(e.to_string()))?;
+    let abs = std::fs::canonicalize(robot_path).unwrap_or_else(|_| robot_path.to_path_buf());
+    let mut t = toml::Table::new();
+    t.insert("robot".into(), abs.display().to_string().into());
+    t.insert(
+        "description".into(),
+        "caudal run: telemetry of the runtime's loop".into(),
+    );
+    t.insert("duration_s".into(), duration.into());
+    t.insert("thrust_test".into(), false.into());
+    t.insert("mass_kg".into(), m.mass.into());
+    t.insert("body_length_m".into(), m.body_length.into());
+    let mut gt = toml::Table::new();
+    gt.insert("kind".into(), "cpg".into());
+    gt.insert("amplitude_deg".into(), g.amplitude_deg.into());
+    gt.insert("frequency_hz".into(), g.frequency_hz.into());
+    gt.insert("phase_lag_deg".into(), g.phase_lag_deg.into());
+    gt.insert("bias_deg".into(), g.bias_deg.into());
+    t.insert("gait".into(), gt.into());
+    let mut ft = toml::Table::new();
+    ft.insert("take".into(), "pose.csv".into());
+    ft.insert("power".into(), "power.csv".into());
+    t.insert("files".into(), ft.into());
+    std::fs::write(
+        dir.join("run.toml"),
+        format!(
+            "# Conditions of a caudal run (keys: caudal_study::pool module docs).\n{}",
+            toml::to_string(&t)?
+        ),
+    )?;
+    Ok(())
+}
+
+/// Percentile `p` (0–1) of `v` (sorted in place).
+fn percentile(v: &mut [f64], p: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * p).round() as usize]
+}
+
+/// Run the command.
+pub fn run(a: Args) -> Result<()> {
+    if !(a.rate_hz.is_finite() && (1.0..=2000.0).contains(&a.rate_hz)) {
+        return Err(UserError(format!(
+            "--rate-hz = {} is out of range: 1 … 2000",
+            a.rate_hz
+        ))
+        .into());
+    }
+    if !(a.duration_s.is_finite() && a.duration_s > 0.0 && a.duration_s <= 86_400.0) {
+        return Err(UserError(format!(
+            "--duration-s = {} is out of range: 0 < duration ≤ 86400",
+            a.duration_s
+        ))
+        .into());
+    }
+    if !(a.watchdog_s.is_finite() && a.watchdog_s > 0.0) {
+        return Err(UserError(format!("--watchdog-s = {} must be > 0", a.watchdog_s)).into());
+    }
+    let (robot, file) = chain_file(&a.robot)?;
+    let limits = Limits {
+        range: file
+            .links
+            .iter()
+            .map(|l| l.range_deg.to_radians())
+            .collect(),
+        speed: file.servo.no_load_speed_rpm * std::f64::consts::TAU / 60.0,
+    };
+    let n = limits.range.len();
+    // The "laptop": the file's gait, integrated by the loop (RK4 at the loop's step).
+    let built = robot
+        .build(&BuildOptions {
+            gait: robot.gait().clone(),
+            thrust_test: false,
+            current_m_s: None,
+            joint_model: None,
+        })
+        .map_err(|e| UserError(e.to_string()))?;
+    let gait = built.gait;
+    let mut gs = vec![0.0; gait.states()];
+    gait.init(&mut gs);
+    let mut cmd = vec![JointCommand::default(); gait.channels()];
+    let ids: Vec<u8> = (1..=n as u8).collect();
+    let mut link = match a.target {
+        RobotArg::Twin => Link::Twin(Box::new(Twin::new(&robot)?)),
+        RobotArg::Dynamixel => {
+            let port = a.port.clone().ok_or_else(|| {
+                UserError("--robot dynamixel needs --port (the servo bus's serial port)".into())
+            })?;
+            let bus = DynamixelBus::open(&port, a.baud, ids.clone(), Duration::from_millis(20))
+                .with_context(|| format!("opening the servo bus on {port}"))?;
+            Link::Bus(Box::new(bus))
+        }
+    };
+    let with_pose = a.target == RobotArg::Twin;
+    let mut tel = match &a.out {
+        Some(d) => {
+            let tel = Telemetry::create(d, n, with_pose)?;
+            // A run folder needs a pose track; without one the logs stand alone.
+            if with_pose {
+                write_run_toml(d, &a.robot, &robot, a.duration_s)?;
+            }
+            Some(tel)
+        }
+        None => None,
+    };
+    link.torque(true)?;
+    let dt = 1.0 / a.rate_hz;
+    let cycles = (a.duration_s * a.rate_hz).round() as usize;
+    let mut fb = vec![ServoFeedback::default(); n];
+    let mut goals = vec![0.0; n];
+    let mut last = vec![0.0; n];
+    let (mut sent, mut clipped, mut misses, mut trips) = (0usize, 0usize, 0usize, 0usize);
+    let mut jitter = Vec::with_capacity(cycles);
+    let mut k1 = vec![0.0; gs.len()];
+    let (mut k2, mut k3, mut k4, mut tmp) =
+        (k1.clone(), k1.clone(), k1.clone(), vec![0.0; gs.len()]);
+    let start = Instant::now();
+    let mut last_sent = start;
+    let mut result = Ok(());
+    for c in 0..cycles {
+        let deadline = start + Duration::from_secs_f64(c as f64 * dt);
+        let now = Instant::now();
+        if now < deadline {
+            std::thread::sleep(deadline - now);
+        }
+        let woke = Instant::now();
+        let late = woke.saturating_duration_since(deadline).as_secs_f64();
+        jitter.push(late * 1e3);
+        let t = c as f64 * dt;
+        // Goals from the gait, clipped to range and speed.
+        gait.commands(t, &gs, &mut cmd);
+        let mut clipped_now = vec![false; n];
+        for j in 0..n {
+            let want = cmd.get(j).map_or(0.0, |x| x.angle);
+            let mut g = want.clamp(-limits.range[j], limits.range[j]);
+            if c > 0 {
+                let step = limits.speed * dt;
+                g = g.clamp(last[j] - step, last[j] + step);
+            }
+            if (g - want).abs() > 1e-12 {
+                clipped += 1;
+                clipped_now[j] = true;
+            }
+            goals[j] = g;
+        }
+        if woke.duration_since(last_sent).as_secs_f64() > a.watchdog_s && c > 0 {
+            trips += 1;
+            if let Err(e) = link.torque(false) {
+                result = Err(e);
+                break;
+            }
+        }
+        if let Err(e) = link.send(&goals) {
+            result = Err(e);
+            break;
+        }
+        sent += 1;
+        last_sent = Instant::now();
+        last.copy_from_slice(&goals);
+        let pose = match link.read(t + dt, &mut fb) {
+            Ok(p) => p,
+            Err(e) => {
+                result = Err(e);
+                break;
+            }
+        };
+        // Advance the gait to the next cycle (RK4).
+        if !gs.is_empty() {
+            gait.derivative(t, &gs, &mut k1);
+            for i in 0..gs.len() {
+                tmp[i] = gs[i] + 0.5 * dt * k1[i];
+            }
+            gait.derivative(t + 0.5 * dt, &tmp, &mut k2);
+            for i in 0..gs.len() {
+                tmp[i] = gs[i] + 0.5 * dt * k2[i];
+            }
+            gait.derivative(t + 0.5 * dt, &tmp, &mut k3);
+            for i in 0..gs.len() {
+                tmp[i] = gs[i] + dt * k3[i];
+            }
+            gait.derivative(t + dt, &tmp, &mut k4);
+            for i in 0..gs.len() {
+                gs[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+        }
+        let work = woke.elapsed().as_secs_f64();
+        let missed = Instant::now() > start + Duration::from_secs_f64((c + 1) as f64 * dt);
+        if missed {
+            misses += 1;
+        }
+        if let Some(tl) = &mut tel {
+            let mut line = format!("{t:.4}");
+            let mut pline = format!("{t:.4}");
+            for j in 0..n {
+                line.push_str(&format!(
+                    ",{:.4},{},{:.4},{:.3}",
+                    goals[j].to_degrees(),
+                    u8::from(clipped_now[j]),
+                    fb[j].position_rad.to_degrees(),
+                    fb[j].velocity_rad_s.to_degrees()
+                ));
+                pline.push_str(&format!(",{:.3},{:.4}", fb[j].voltage_v, fb[j].current_a));
+            }
+            writeln!(tl.joints, "{line}")?;
+            writeln!(tl.power, "{pline}")?;
+            writeln!(
+                tl.timing,
+                "{t:.4},{:.4},{:.4},{}",
+                late * 1e3,
+                work * 1e3,
+                u8::from(missed)
+            )?;
+            if let (Some(p), Some([x, y, yaw])) = (&mut tl.pose, pose) {
+                writeln!(p, "{:.4},{x:.6},{y:.6},{:.4}", t + dt, yaw.to_degrees())?;
+            }
+            tl.maybe_flush()?;
+        }
+    }
+    // Whatever happened, the servos stop and the data are kept.
+    let stopped = link.torque(false);
+    if let Some(tl) = &mut tel {
+        tl.flush_now()?;
+    }
+    result?;
+    stopped?;
+    let wall = start.elapsed().as_secs_f64();
+    let p50 = percentile(&mut jitter.clone(), 0.5);
+    let p99 = percentile(&mut jitter.clone(), 0.99);
+    let max = jitter.iter().copied().fold(0.0, f64::max);
+    let out = serde_json::json!({
+        "robot": robot.name(),
+        "target": format!("{:?}", a.target).to_lowercase(),
+        "rate_hz": a.rate_hz,
+        "duration_s": a.duration_s,
+        "wall_time_s": wall,
+        "commands_sent": sent,
+        "commands_clipped": clipped,
+        "deadline_misses": misses,
+        "watchdog_trips": trips,
+        "loop_jitter_p50_ms": p50,
+        "loop_jitter_p99_ms": p99,
+        "loop_jitter_max_ms": max,
+        "out": a.out.as_ref().map(|p| p.display().to_string()),
+    });
+    if a.json {
+        println!("{out}");
+    } else {
+        println!(
+            "{sent} goals to {n} joints at {} Hz over {:.2} s: {clipped} clipped, {misses} deadlines missed, jitter p50 {p50:.3} ms, p99 {p99:.3} ms, max {max:.3} ms, {trips} watchdog trips",
+            a.rate_hz, wall
+        );
+    }
+    Ok(())
+}
+
+/// Run `caudal virtual-bus`: print the pseudo-terminal's path, answer until stopped.
+pub fn virtual_bus(a: VirtualArgs) -> Result<()> {
+    let (_, file) = chain_file(&a.robot)?;
+    let ids: Vec<u8> = (1..=file.links.len() as u8).collect();
+    let handle = caudal_runtime::virtual_bus::VirtualBus::spawn(ids, Default::default())
+        .context("starting the virtual servo bus")?;
+    println!("{}", handle.path());
+    std::io::stdout().flush()?;
+    loop {
+        std::thread::sleep(Duration::from_secs(1));
+    }
+}

@@ -1,0 +1,107 @@
+//! `caudal run` (issue 15, first part): the loop sends one goal per cycle to the twin and to a
+//! virtual Dynamixel bus, counts its timing, and leaves telemetry `caudal analyze` reads.
+
+use std::process::Command;
+
+fn caudal() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_caudal"));
+    c.current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."));
+    c
+}
+
+fn json(out: &std::process::Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("one JSON object")
+}
+
+#[test]
+fn the_twin_gets_one_goal_per_cycle_and_its_telemetry_is_analysed() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("twin");
+    let j = json(
+        &caudal()
+            .args([
+                "run",
+                "robots/tadpole-n3.toml",
+                "--duration-s",
+                "3",
+                "--json",
+                "--out",
+            ])
+            .arg(&out)
+            .output()
+            .expect("runs"),
+    );
+    assert_eq!(j["commands_sent"], 300, "{j}");
+    assert_eq!(j["watchdog_trips"], 0, "{j}");
+    for key in ["deadline_misses", "loop_jitter_p99_ms", "commands_clipped"] {
+        assert!(j[key].is_number(), "{key}: {j}");
+    }
+    for f in [
+        "run.toml",
+        "pose.csv",
+        "power.csv",
+        "joints.csv",
+        "loop.csv",
+    ] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let lines = std::fs::read_to_string(out.join("joints.csv")).expect("reads");
+    assert_eq!(lines.lines().count(), 301, "a header and one row per cycle");
+    let a = json(
+        &caudal()
+            .arg("analyze")
+            .arg(&out)
+            .arg("--json")
+            .output()
+            .expect("runs"),
+    );
+    assert!(a["mean_power_w"].as_f64().expect("power") > 0.0, "{a}");
+}
+
+#[test]
+fn a_virtual_dynamixel_bus_is_driven_over_its_pseudo_terminal() {
+    let bus = caudal_runtime::virtual_bus::VirtualBus::spawn(vec![1, 2, 3, 4], Default::default())
+        .expect("virtual bus");
+    let j = json(
+        &caudal()
+            .args([
+                "run",
+                "robots/tadpole-n3.toml",
+                "--robot",
+                "dynamixel",
+                "--port",
+            ])
+            .arg(bus.path())
+            .args(["--duration-s", "1", "--json"])
+            .output()
+            .expect("runs"),
+    );
+    assert_eq!(j["commands_sent"], 100, "{j}");
+    let stats = bus.stop();
+    // One sync write (no reply) and one sync read (four status packets) per cycle.
+    assert!(stats.packets_received >= 200, "{stats:?}");
+    assert!(stats.packets_answered >= 400, "{stats:?}");
+    assert_eq!(stats.bad_packets, 0, "{stats:?}");
+}
+
+#[test]
+fn a_bus_run_without_a_port_is_a_user_error() {
+    let out = caudal()
+        .args([
+            "run",
+            "robots/tadpole-n3.toml",
+            "--robot",
+            "dynamixel",
+            "--duration-s",
+            "1",
+        ])
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--port"));
+}
