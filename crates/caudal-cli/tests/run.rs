@@ -105,3 +105,49 @@ fn a_bus_run_without_a_port_is_a_user_error() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--port"));
 }
+
+#[test]
+fn goals_faster_than_the_servos_are_clipped_and_counted() {
+    // The tadpole's servos slowed to 10 rpm: the CPG's goals move faster than that, so the
+    // loop must clip them to 10 rpm per cycle, count them, and mark them in joints.csv.
+    let dir = tempfile::tempdir().expect("tmp");
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    let text = std::fs::read_to_string(format!("{root}/robots/tadpole-n3.toml")).expect("reads");
+    let mut t: toml::Table = toml::from_str(&text).expect("parses");
+    t["servo"]
+        .as_table_mut()
+        .expect("[servo]")
+        .insert("no_load_speed_rpm".into(), toml::Value::Float(10.0));
+    let robot = dir.path().join("slow.toml");
+    std::fs::write(&robot, toml::to_string(&t).expect("toml")).expect("writes");
+    let out = dir.path().join("slow");
+    let j = json(
+        &caudal()
+            .arg("run")
+            .arg(&robot)
+            .args(["--duration-s", "1", "--json", "--out"])
+            .arg(&out)
+            .output()
+            .expect("runs"),
+    );
+    let clipped = j["commands_clipped"].as_u64().expect("count");
+    assert!(clipped > 0, "{j}");
+    let joints = std::fs::read_to_string(out.join("joints.csv")).expect("reads");
+    let rows: Vec<Vec<f64>> = joints
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().expect("number")).collect())
+        .collect();
+    let marked: usize = rows
+        .iter()
+        .map(|r| (0..4).filter(|k| r[2 + 4 * k] == 1.0).count())
+        .sum();
+    assert_eq!(marked as u64, clipped, "every clipped goal is marked");
+    // No goal sent moves faster than the servo: 10 rpm = 60°/s, 0.6° per 10-ms cycle.
+    for w in rows.windows(2) {
+        for k in 0..4 {
+            let step = (w[1][1 + 4 * k] - w[0][1 + 4 * k]).abs();
+            assert!(step <= 0.6 + 1e-3, "joint {}: {step}° in one cycle", k + 1);
+        }
+    }
+}
