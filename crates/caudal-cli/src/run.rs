@@ -387,6 +387,7 @@ pub fn run(a: Args) -> Result<()> {
     let dt = 1.0 / a.rate_hz;
     let cycles = (a.duration_s * a.rate_hz).round() as usize;
     let mut fb = vec![ServoFeedback::default(); n];
+    let mut clipped_now = vec![false; n];
     let mut goals = vec![0.0; n];
     let mut last = vec![0.0; n];
     let (mut sent, mut clipped, mut misses, mut trips) = (0usize, 0usize, 0usize, 0usize);
@@ -409,7 +410,6 @@ pub fn run(a: Args) -> Result<()> {
         let t = c as f64 * dt;
         // Goals from the gait, clipped to range and speed.
         gait.commands(t, &gs, &mut cmd);
-        let mut clipped_now = vec![false; n];
         for j in 0..n {
             let want = cmd.get(j).map_or(0.0, |x| x.angle);
             let mut g = want.clamp(-limits.range[j], limits.range[j]);
@@ -417,9 +417,9 @@ pub fn run(a: Args) -> Result<()> {
                 let step = limits.speed * dt;
                 g = g.clamp(last[j] - step, last[j] + step);
             }
-            if (g - want).abs() > 1e-12 {
+            clipped_now[j] = (g - want).abs() > 1e-12;
+            if clipped_now[j] {
                 clipped += 1;
-                clipped_now[j] = true;
             }
             goals[j] = g;
         }

@@ -4,39 +4,12 @@
 //! the side it starts to. The model has no free coordinate at all (head clamped, joint
 //! prescribed), which the integrator once refused at t = 0 (its error norm divided by zero).
 
+mod pitch_gait;
 use caudal_core::{
-    BaseMode, Body, BodyFluid, Dynamics, Gait, Joint, JointCommand, Model, SimOptions, Simulator,
-    TrailingEdge,
+    BaseMode, Body, BodyFluid, Dynamics, Joint, Model, SimOptions, Simulator, TrailingEdge,
 };
+use pitch_gait::Pitch;
 use std::f64::consts::TAU;
-
-struct Pitch {
-    amplitude: f64,
-    frequency: f64,
-}
-
-impl Gait for Pitch {
-    fn channels(&self) -> usize {
-        1
-    }
-    fn states(&self) -> usize {
-        0
-    }
-    fn init(&self, _s: &mut [f64]) {}
-    fn derivative(&self, _t: f64, _s: &[f64], _d: &mut [f64]) {}
-    fn commands(&self, t: f64, _s: &[f64], out: &mut [JointCommand]) {
-        let w = TAU * self.frequency;
-        let (s, c) = (w * t).sin_cos();
-        out[0] = JointCommand {
-            angle: self.amplitude * s,
-            rate: self.amplitude * w * c,
-            accel: -self.amplitude * w * w * s,
-        };
-    }
-    fn period(&self) -> f64 {
-        1.0 / self.frequency
-    }
-}
 
 const L: f64 = 0.1;
 const M_TE: f64 = 2.0;

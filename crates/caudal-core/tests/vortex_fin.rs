@@ -6,41 +6,14 @@
 //!   as the foil's step shrinks (the partitioned coupling is stable and consistent);
 //! - a checkpoint restores the wake, so the continuation is bit-identical.
 
+mod pitch_gait;
 use caudal_core::foil::{run_plate, FoilConfig, HeavePitch, PlateNumerics, VortexCore, WakeModel};
 use caudal_core::multibody::plate_added_mass;
 use caudal_core::{
-    BaseMode, Body, BodyFluid, Dynamics, Gait, Joint, JointCommand, Model, SimOptions, Simulator,
-    VortexFin,
+    BaseMode, Body, BodyFluid, Dynamics, Joint, Model, SimOptions, Simulator, VortexFin,
 };
-use std::f64::consts::{PI, TAU};
-
-struct Pitch {
-    amplitude: f64,
-    frequency: f64,
-}
-
-impl Gait for Pitch {
-    fn channels(&self) -> usize {
-        1
-    }
-    fn states(&self) -> usize {
-        0
-    }
-    fn init(&self, _s: &mut [f64]) {}
-    fn derivative(&self, _t: f64, _s: &[f64], _d: &mut [f64]) {}
-    fn commands(&self, t: f64, _s: &[f64], out: &mut [JointCommand]) {
-        let w = TAU * self.frequency;
-        let (s, c) = (w * t).sin_cos();
-        out[0] = JointCommand {
-            angle: self.amplitude * s,
-            rate: self.amplitude * w * c,
-            accel: -self.amplitude * w * w * s,
-        };
-    }
-    fn period(&self) -> f64 {
-        1.0 / self.frequency
-    }
-}
+use pitch_gait::Pitch;
+use std::f64::consts::PI;
 
 const CHORD: f64 = 0.1;
 const SPEED: f64 = 0.5;

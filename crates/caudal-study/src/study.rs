@@ -268,6 +268,30 @@ fn bad(field: &str, msg: impl Into<String>) -> StudyError {
     StudyError::field(field, "", msg)
 }
 
+/// A derived 0/1 key: set `table.key` of the robot file to `names[v]`.
+fn set_choice(
+    t: &mut toml::Table,
+    field: &str,
+    v: f64,
+    (table, key): (&str, &str),
+    names: [&str; 2],
+) -> Result<(), StudyError> {
+    let name = if v == 0.0 {
+        names[0]
+    } else if v == 1.0 {
+        names[1]
+    } else {
+        return Err(bad(field, format!("0 ({}) or 1 ({})", names[0], names[1])));
+    };
+    match t.get_mut(table) {
+        Some(toml::Value::Table(tt)) => {
+            tt.insert(key.into(), toml::Value::String(name.into()));
+            Ok(())
+        }
+        _ => Err(bad(field, format!("a robot file with a [{table}] table"))),
+    }
+}
+
 /// Set a dotted path in a TOML table; integers keep integer type.
 fn set_path(t: &mut toml::Table, path: &str, v: f64) -> Result<(), StudyError> {
     let mut parts = path.split('.').peekable();
@@ -464,34 +488,10 @@ impl Study {
                 "free_length_mm" => set_path(&mut t, "spring.free_length_m", *v * 1e-3)?,
                 // The bistable fish's mode: 0 = monostable arc, 1 = bistable path (Sec. 5.2).
                 "bistable" => {
-                    let kind = if *v == 0.0 {
-                        "monostable"
-                    } else if *v == 1.0 {
-                        "bistable"
-                    } else {
-                        return Err(bad("bistable", "0 (monostable) or 1 (bistable)"));
-                    };
-                    if let Some(toml::Value::Table(g)) = t.get_mut("gait") {
-                        g.insert("kind".into(), toml::Value::String(kind.into()));
-                    } else {
-                        return Err(bad("bistable", "a robot file with a [gait] table"));
-                    }
+                    set_choice(&mut t, k, *v, ("gait", "kind"), ["monostable", "bistable"])?
                 }
                 // The fin's fluid model: 0 = quasi-steady strips, 1 = the unsteady vortex fin.
-                "fin_vortex" => {
-                    let fluid = if *v == 0.0 {
-                        "strip"
-                    } else if *v == 1.0 {
-                        "vortex"
-                    } else {
-                        return Err(bad("fin_vortex", "0 (strip) or 1 (vortex)"));
-                    };
-                    if let Some(toml::Value::Table(f)) = t.get_mut("fin") {
-                        f.insert("fluid".into(), toml::Value::String(fluid.into()));
-                    } else {
-                        return Err(bad("fin_vortex", "a robot file with a [fin] table"));
-                    }
-                }
+                "fin_vortex" => set_choice(&mut t, k, *v, ("fin", "fluid"), ["strip", "vortex"])?,
                 _ => set_path(&mut t, alias(k), *v)?,
             }
         }
