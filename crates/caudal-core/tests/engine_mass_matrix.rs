@@ -208,3 +208,68 @@ fn loads_are_lagranges_equations_of_the_kinetic_energy() {
         }
     }
 }
+
+/// `x = A⁻¹ b` by Gaussian elimination with partial pivoting (the test's own dense solve).
+fn dense_solve(a: &[f64], b: &[f64], n: usize) -> Vec<f64> {
+    let mut m = a.to_vec();
+    let mut x = b.to_vec();
+    for k in 0..n {
+        let p = (k..n)
+            .max_by(|&i, &j| m[i * n + k].abs().total_cmp(&m[j * n + k].abs()))
+            .expect("a row");
+        for j in 0..n {
+            m.swap(k * n + j, p * n + j);
+        }
+        x.swap(k, p);
+        for i in k + 1..n {
+            let f = m[i * n + k] / m[k * n + k];
+            for j in k..n {
+                m[i * n + j] -= f * m[k * n + j];
+            }
+            x[i] -= f * x[k];
+        }
+    }
+    for k in (0..n).rev() {
+        let s: f64 = (k + 1..n).map(|j| m[k * n + j] * x[j]).sum();
+        x[k] = (x[k] - s) / m[k * n + k];
+    }
+    x
+}
+
+#[test]
+fn articulated_accelerations_solve_the_dense_mass_matrix() {
+    // The O(n) recursion against the composite-sum M: floating and clamped, branches and
+    // prescribed (locked) joints, with and without added mass.
+    for (fluid, base) in [
+        (1.0, caudal_core::BaseMode::Floating),
+        (0.0, caudal_core::BaseMode::Floating),
+        (1.0, caudal_core::BaseMode::Clamped),
+    ] {
+        let mut model = tree_model(fluid);
+        model.base = base;
+        let mut dy = if base == caudal_core::BaseMode::Floating {
+            dynamics(model)
+        } else {
+            caudal_core::Dynamics::new(model).expect("valid model")
+        };
+        let nd = dy.ndof();
+        let mut rng = Rng::new(7);
+        for _ in 0..SEEDS {
+            let (q, v) = random_state(&mut rng, nd);
+            let cmd = random_commands(&mut rng, CHANNELS);
+            dy.assemble(&q, &v, &cmd, false);
+            let mut qdd = vec![0.0; nd];
+            assert!(dy.accelerations(&mut qdd));
+            let want = dense_solve(dy.mass_matrix(), dy.generalized_force(), nd);
+            let scale = max_abs(&want).max(1e-300);
+            for c in 0..nd {
+                assert!(
+                    (qdd[c] - want[c]).abs() <= 1e-10 * scale,
+                    "{base:?}, fluid {fluid}: q̈[{c}] = {} against {} from the dense M",
+                    qdd[c],
+                    want[c]
+                );
+            }
+        }
+    }
+}

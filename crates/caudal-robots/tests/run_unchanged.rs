@@ -14,7 +14,10 @@
 //! when the Coriolis damping entered their stage matrix, and when their samples became
 //! interpolated (`sampling = "interpolate"`); and the lines of the stiffness fish, the servo N3
 //! and the bistable fish once more when a step accepted right after a rejection stopped growing
-//! (issue 14), the only change to their step sequences.
+//! (issue 14), the only change to their step sequences; and every line when `M q̈ = g` came
+//! to be solved by the articulated-body recursion instead of a Cholesky factor of the dense
+//! `M` (the same steps, rejections and evaluations for every robot: only the last bits of
+//! the sums moved; `articulated_accelerations_solve_the_dense_mass_matrix` checks the solve).
 //! `CAUDAL_PRINT_DIGESTS=1 cargo test --release -p caudal-robots --test run_unchanged --
 //! --nocapture` prints the digests of the code as it is.
 

@@ -14,7 +14,7 @@
 //! left for the step-size control to resolve.
 
 use super::{Coord, Dynamics, Hold, JointCommand};
-use crate::linalg::{add, cholesky_solve, lu_factor, lu_solve, perp, rot, sub, V2};
+use crate::linalg::{add, lu_factor, lu_solve, perp, rot, sub, V2};
 
 /// Storage of the constraint rows, sized once at build.
 #[derive(Clone, Debug, Default)]
@@ -44,6 +44,8 @@ pub(crate) struct Constraints {
     offset: Vec<f64>,
     /// `M⁻¹ Jᵀ` (rows × nd: row r holds column r).
     y: Vec<f64>,
+    /// `[g, Jᵀ rows]` end to end: the right-hand sides of one solve with `M`.
+    rhs: Vec<f64>,
     /// `S = J M⁻¹ Jᵀ` factored, and its pivots.
     s: Vec<f64>,
     piv: Vec<usize>,
@@ -85,6 +87,7 @@ impl Constraints {
         c.ddot = vec![0.0; n];
         c.offset = vec![0.0; n];
         c.y = vec![0.0; n * nd];
+        c.rhs = vec![0.0; (n + 1) * nd];
         c.s = vec![0.0; n * n];
         c.piv = vec![0; n];
         c.lambda = vec![0.0; 2 * n];
@@ -190,13 +193,26 @@ impl Dynamics {
         }
     }
 
-    /// Add the multipliers to `qdd` (the unconstrained `M⁻¹ g`, with `self.factor` holding the
-    /// Cholesky factor of `M`) and their forces to the body loads. `false` when `S` is
+    /// `q̈` of the last assembly with the exact tethers' multipliers, `M` factored: `g` and the
+    /// constraint rows `Jᵀ` go through one solve together (`M⁻¹ g`, `Y = M⁻¹ Jᵀ`).
+    pub(super) fn solve_constrained(&mut self, qdd: &mut [f64]) -> bool {
+        let nd = self.coords.len();
+        let c = &mut self.con;
+        c.rhs[..nd].copy_from_slice(&self.force);
+        c.rhs[nd..].copy_from_slice(&c.j);
+        self.tree.solve_many(&mut c.rhs, nd);
+        qdd.copy_from_slice(&c.rhs[..nd]);
+        c.y.copy_from_slice(&c.rhs[nd..]);
+        self.apply_constraints(qdd)
+    }
+
+    /// Add the multipliers to `qdd` (the unconstrained `M⁻¹ g`, with `self.tree` holding the
+    /// factor of `M`) and their forces to the body loads. `false` when `S` is
     /// singular (the pins fight each other or the point cannot move).
-    pub(super) fn apply_constraints(&mut self, qdd: &mut [f64]) -> bool {
+    fn apply_constraints(&mut self, qdd: &mut [f64]) -> bool {
         let nd = self.coords.len();
         let n = self.con.rows();
-        if !self.factor_schur() {
+        if !self.factor_schur(true) {
             return false;
         }
         let c = &mut self.con;
@@ -221,14 +237,14 @@ impl Dynamics {
         true
     }
 
-    /// `Y = M⁻¹ Jᵀ` and the factored `S = J Y` (with `self.factor` the Cholesky factor of M).
-    fn factor_schur(&mut self) -> bool {
+    /// `Y = M⁻¹ Jᵀ` (unless `y_known`: [`Dynamics::accelerations`] solved it with `g`) and the
+    /// factored `S = J Y` (with `self.tree` the factor of M).
+    fn factor_schur(&mut self, y_known: bool) -> bool {
         let nd = self.coords.len();
-        let n = self.con.rows();
         let c = &mut self.con;
-        c.y.copy_from_slice(&c.j);
-        for r in 0..n {
-            cholesky_solve(&self.factor, nd, &mut c.y[r * nd..(r + 1) * nd]);
+        if !y_known {
+            c.y.copy_from_slice(&c.j);
+            self.tree.solve_many(&mut c.y, nd);
         }
         schur(&c.j, &c.y, nd, &c.eps, &mut c.s, &mut c.piv)
     }
@@ -321,7 +337,7 @@ impl Dynamics {
     pub(crate) fn project_velocity(&mut self, v: &mut [f64]) -> bool {
         let nd = self.coords.len();
         let n = self.con.rows();
-        if !self.factor_schur() {
+        if !self.factor_schur(false) {
             return false;
         }
         let c = &mut self.con;

@@ -8,9 +8,11 @@
 //! non-prescribed joints. With body velocities `ṙ_b = J_b q̇ + (prescribed part)`, the equations
 //! of motion are `M(q) q̈ = g(q, q̇, t)` with `M = Σ J_bᵀ M_b J_b` (rigid plus added inertia) and
 //! `g` the projected loads minus bias inertia. This projected Newton–Euler form is equivalent
-//! to eqs. (3.9)–(3.21) solved together; `M` and `g` are assembled in O(bodies) with composite
-//! sums, so the inner loop does no allocation.
+//! to eqs. (3.9)–(3.21) solved together; `g` is assembled in O(bodies) with composite sums and
+//! `M q̈ = g` solved in O(bodies) by the articulated-body recursion (`articulated`); the dense
+//! `M` is built only for the integrator's stage matrix. The inner loop does no allocation.
 
+mod articulated;
 mod constraint;
 mod vortex;
 
@@ -19,8 +21,7 @@ pub use vortex::{plate_added_mass, VortexFin, VortexSnapshot};
 use crate::actuator::Servo;
 use crate::hydro::BodyFluid;
 use crate::linalg::{
-    add, cholesky, cholesky_solve, cross, lu_factor, lu_solve, perp, rot, rot_t, rotate_diag,
-    rotate_sym, smul, sub, S2, V2,
+    add, cross, lu_factor, lu_solve, perp, rot, rot_t, rotate_diag, rotate_sym, smul, sub, S2, V2,
 };
 
 /// How a body is attached to its parent.
@@ -382,8 +383,8 @@ pub struct Dynamics {
     pub(crate) mass: Vec<f64>,
     /// Generalised force vector.
     pub(crate) force: Vec<f64>,
-    /// Cholesky factor scratch.
-    factor: Vec<f64>,
+    /// The articulated-body factor of `M` (O(bodies) solves of `M x = y`).
+    tree: articulated::Articulated,
     /// Generalised drag-damping matrix scratch.
     damping: Vec<f64>,
     /// LU factor of the implicit stage matrix and its pivots.
@@ -524,6 +525,11 @@ impl Dynamics {
             }
             tether_path.push(path);
         }
+        let tree = articulated::Articulated::new(
+            model.bodies.iter().map(|b| b.parent).collect(),
+            body_coord.clone(),
+            (model.base == BaseMode::Floating).then_some([0, 1, 2]),
+        );
         Ok(Self {
             coords,
             body_coord,
@@ -537,7 +543,7 @@ impl Dynamics {
             coriolis_damping: holds.iter().any(|h| matches!(h, Hold::Constraint { .. })),
             mass: vec![0.0; nd * nd],
             force: vec![0.0; nd],
-            factor: vec![0.0; nd * nd],
+            tree,
             damping: vec![0.0; nd * nd],
             wfactor: vec![0.0; nd * nd],
             wpiv: vec![0; nd],
@@ -971,33 +977,36 @@ impl Dynamics {
     /// `B_ij = Σ_b J_r,b,i (w_b · J_t,b,j)` (Munk moment and added-mass force derivatives).
     fn add_gyroscopic(&self, out: &mut [f64]) {
         let nd = self.coords.len();
-        let b_ij = |i: usize, j: usize| -> f64 {
-            // Only rotational rows see the Munk moment.
-            if matches!(self.coords[i], Coord::X | Coord::Y) {
-                return 0.0;
-            }
-            match self.coords[j] {
-                Coord::X => self.comp[self.coord_body[i]].f[0],
-                Coord::Y => self.comp[self.coord_body[i]].f[1],
-                _ => {
-                    let deeper = if self.nested[i * nd + j] {
-                        self.coord_body[j]
-                    } else if self.nested[j * nd + i] {
-                        self.coord_body[i]
-                    } else {
-                        return 0.0;
-                    };
-                    let c = &self.comp[deeper];
-                    let pj = self.col_p[j];
-                    c.m - (c.f[0] * -pj[1] + c.f[1] * pj[0])
-                }
-            }
-        };
         for i in 0..nd {
             for j in 0..i {
-                let v = b_ij(i, j) - b_ij(j, i);
+                let v = self.gyro_entry(i, j, nd) - self.gyro_entry(j, i, nd);
                 out[i * nd + j] += v;
                 out[j * nd + i] -= v;
+            }
+        }
+    }
+
+    /// `B_ij` of [`Dynamics::add_gyroscopic`].
+    #[inline(always)]
+    fn gyro_entry(&self, i: usize, j: usize, nd: usize) -> f64 {
+        // Only rotational rows see the Munk moment.
+        if matches!(self.coords[i], Coord::X | Coord::Y) {
+            return 0.0;
+        }
+        match self.coords[j] {
+            Coord::X => self.comp[self.coord_body[i]].f[0],
+            Coord::Y => self.comp[self.coord_body[i]].f[1],
+            _ => {
+                let deeper = if self.nested[i * nd + j] {
+                    self.coord_body[j]
+                } else if self.nested[j * nd + i] {
+                    self.coord_body[i]
+                } else {
+                    return 0.0;
+                };
+                let c = &self.comp[deeper];
+                let pj = self.col_p[j];
+                c.m - (c.f[0] * -pj[1] + c.f[1] * pj[0])
             }
         }
     }
@@ -1118,6 +1127,29 @@ impl Dynamics {
     /// Assemble `M(q)` and `g(q, q̇, t)` at a state; leaves body loads for later passes.
     /// With `damping = true` also assembles the generalised drag-damping matrix.
     pub fn assemble(&mut self, q: &[f64], v: &[f64], cmd: &[JointCommand], damping: bool) {
+        self.assemble_with(q, v, cmd, damping, true);
+    }
+
+    /// As [`Dynamics::assemble`], but the dense `M` only with `damping` (the stage matrix
+    /// needs it); [`Dynamics::accelerations`] does not.
+    pub(crate) fn assemble_lean(
+        &mut self,
+        q: &[f64],
+        v: &[f64],
+        cmd: &[JointCommand],
+        damping: bool,
+    ) {
+        self.assemble_with(q, v, cmd, damping, damping);
+    }
+
+    fn assemble_with(
+        &mut self,
+        q: &[f64],
+        v: &[f64],
+        cmd: &[JointCommand],
+        damping: bool,
+        fill_mass: bool,
+    ) {
         self.kinematics(q, v, None, cmd);
         self.body_loads();
         if self.penalized {
@@ -1130,10 +1162,12 @@ impl Dynamics {
             self.constraint_rows(cmd);
         }
         let nd = self.coords.len();
-        let mut mass = std::mem::take(&mut self.mass);
-        self.composite(|l| (l.mt, l.iz, [0.0; 2]));
-        self.fill_from_composite(&mut mass);
-        self.mass = mass;
+        if fill_mass {
+            let mut mass = std::mem::take(&mut self.mass);
+            self.composite(|l| (l.mt, l.iz, [0.0; 2]));
+            self.fill_from_composite(&mut mass);
+            self.mass = mass;
+        }
         let coriolis = damping && self.coriolis_damping;
         if coriolis {
             self.coriolis_terms();
@@ -1185,14 +1219,33 @@ impl Dynamics {
     /// Solve `M q̈ = g` after [`Dynamics::assemble`] (with the multipliers of the exact tethers,
     /// whose forces then join the body loads). Returns `false` if `M` is singular.
     pub fn accelerations(&mut self, qdd: &mut [f64]) -> bool {
-        let nd = self.coords.len();
-        self.factor.copy_from_slice(&self.mass);
-        if !cholesky(&mut self.factor, nd) {
+        if !self.factor_mass() {
             return false;
         }
-        qdd.copy_from_slice(&self.force);
-        cholesky_solve(&self.factor, nd, qdd);
-        !self.has_constraints() || self.apply_constraints(qdd)
+        if !self.has_constraints() {
+            qdd.copy_from_slice(&self.force);
+            self.solve_mass(qdd);
+            return true;
+        }
+        self.solve_constrained(qdd)
+    }
+
+    /// Factor `M` of the last assembly by the articulated-body recursion (needs the body
+    /// loads' inertias and the kinematics only, not the dense `M`). `false` when singular.
+    fn factor_mass(&mut self) -> bool {
+        let (loads, state) = (&self.loads, &self.state);
+        let o = state[0].r;
+        self.tree.factor(|i| articulated::BodyInertia {
+            mt: loads[i].mt,
+            iz: loads[i].iz,
+            c: sub(state[i].r, o),
+            pivot: sub(state[i].p, o),
+        })
+    }
+
+    /// `x ← M⁻¹ x` with the factor of [`Dynamics::factor_mass`].
+    fn solve_mass(&mut self, x: &mut [f64]) {
+        self.tree.solve(x);
     }
 
     /// Full accelerations of every body for known `q̈`, reusing the positions, angles and

@@ -418,7 +418,8 @@ impl<G: Gait> StageSystem for System<G> {
         let gs = &rest[..self.ng];
         self.gait
             .evaluate(t, gs, &mut self.cmd, &mut self.f[2 * nd..2 * nd + self.ng]);
-        self.dynamics.assemble(q, v, &self.cmd, prepare.is_some());
+        self.dynamics
+            .assemble_lean(q, v, &self.cmd, prepare.is_some());
         if !self.dynamics.accelerations(&mut self.qdd) {
             return Err(SimError::Singular { time: t });
         }
@@ -456,13 +457,9 @@ impl<G: Gait> StageSystem for System<G> {
         let (kq, kv) = kk[..2 * nd].split_at(nd);
         let k_diag = &dynamics.k_diag[..nd];
         // rhs_v = M_n r_v − γh K r_q.
-        for i in 0..nd {
-            let row = &m_n[i * nd..(i + 1) * nd];
-            let mut s = 0.0;
-            for j in 0..nd {
-                s += row[j] * kv[j];
-            }
-            tmp[i] = s - gh * k_diag[i] * kq[i];
+        for (i, (t, row)) in tmp.iter_mut().zip(m_n.chunks_exact(nd.max(1))).enumerate() {
+            let s: f64 = row.iter().zip(kv).map(|(m, x)| m * x).sum();
+            *t = s - gh * k_diag[i] * kq[i];
         }
         if dynamics.model().base == BaseMode::Floating {
             for i in 0..nd {
@@ -470,12 +467,12 @@ impl<G: Gait> StageSystem for System<G> {
             }
         }
         if dynamics.has_tethers() {
-            for i in 0..nd {
-                let mut s = 0.0;
-                for j in 0..nd {
-                    s += dynamics.k_tether[i * nd + j] * kk[j];
-                }
-                tmp[i] -= gh * s;
+            for (t, row) in tmp
+                .iter_mut()
+                .zip(dynamics.k_tether.chunks_exact(nd.max(1)))
+            {
+                let s: f64 = row.iter().zip(kq).map(|(k, x)| k * x).sum();
+                *t -= gh * s;
             }
         }
         dynamics.solve_factored(tmp);
@@ -1082,7 +1079,7 @@ impl<G: Gait> Simulator<G> {
         self.sys
             .gait
             .evaluate(ts, &rest[..ng], &mut d.cmd, &mut d.gd);
-        d.dynamics.assemble(q, v, &d.cmd, false);
+        d.dynamics.assemble_lean(q, v, &d.cmd, false);
         if !d.dynamics.accelerations(&mut d.qdd) {
             return Err(SimError::Singular { time: ts });
         }
@@ -1164,6 +1161,7 @@ impl<G: Gait> Simulator<G> {
                 fac = fac.min(1.0);
             }
             self.just_rejected = err > 1.0;
+
             if err <= 1.0 || self.fixed_step.is_some() {
                 std::mem::swap(&mut self.y, &mut self.y1);
                 let end = self.plan_target();
