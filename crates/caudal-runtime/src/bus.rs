@@ -84,6 +84,40 @@ pub enum BusError {
     /// The servo id list is not usable (empty, duplicate, or not a servo id).
     #[error("invalid servo ids: {0}")]
     InvalidIds(String),
+    /// The UDP socket to an on-board agent failed (see [`UdpBus`](crate::UdpBus)).
+    #[error("UDP link to the agent at {agent}: {source}")]
+    Udp {
+        /// The agent's address.
+        agent: std::net::SocketAddr,
+        /// What the system said.
+        source: std::io::Error,
+    },
+    /// The agent did not answer in time.
+    #[error("no telemetry from the agent at {agent} within {waited_ms} ms (is it running, with the same token and servo count?)")]
+    AgentTimeout {
+        /// The agent's address.
+        agent: std::net::SocketAddr,
+        /// How long the host waited, ms.
+        waited_ms: u64,
+    },
+    /// The agent reports that its servo bus failed (it turned the torque off).
+    #[error(
+        "the agent at {agent} reports a servo-bus error and turned the torque off (see its log)"
+    )]
+    AgentBus {
+        /// The agent's address.
+        agent: std::net::SocketAddr,
+    },
+    /// The agent drives other servos than the host expects.
+    #[error("the agent at {agent} drives servos {got:?}, {expected:?} expected")]
+    AgentServos {
+        /// The agent's address.
+        agent: std::net::SocketAddr,
+        /// The host's ids.
+        expected: Vec<u8>,
+        /// The agent's ids.
+        got: Vec<u8>,
+    },
 }
 
 /// A set of servos the runtime commands and samples once per control cycle.

@@ -11,6 +11,11 @@
 //! * [`bus`]: the [`ServoBus`] trait, [`ServoFeedback`] and [`BusError`];
 //! * [`dynamixel`]: [`DynamixelBus`], X-series servos on a serial port (a U2D2 or any
 //!   USB–RS485 adapter);
+//! * [`link`]: the UDP packet format between the host and the on-board agent (goals,
+//!   telemetry, HMAC-SHA256 with a shared token, replay protection);
+//! * [`agent`]: [`Agent`], the on-board side: owns a [`ServoBus`], serves goals over UDP,
+//!   with a watchdog that turns the torque off;
+//! * [`udp`]: [`UdpBus`], the host side: a [`ServoBus`] whose servos sit behind an agent;
 //! * [`virtual_bus`] (Unix): [`VirtualBus`], simulated X-series servos on a pseudo-terminal,
 //!   for tests and for running the runtime without hardware.
 //!
@@ -29,14 +34,20 @@
 //! # }
 //! ```
 
+pub mod agent;
 pub mod bus;
 pub mod dynamixel;
+pub mod link;
 pub mod protocol;
+pub mod udp;
 #[cfg(unix)]
 pub mod virtual_bus;
 
+pub use agent::{Agent, AgentConfig, AgentError, AgentHandle, AgentStats, StopHandle};
 pub use bus::{BusError, ServoBus, ServoFeedback};
 pub use dynamixel::{DynamixelBus, HostStats, PingInfo};
+pub use link::{LinkError, Token};
+pub use udp::{UdpBus, UdpStats};
 #[cfg(unix)]
 pub use virtual_bus::{
     VirtualBus, VirtualBusHandle, VirtualConfig, VirtualServoState, VirtualStats,
