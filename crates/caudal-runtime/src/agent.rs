@@ -41,8 +41,9 @@ use crate::link::{
 pub const TRIP_MARGIN: Duration = Duration::from_millis(10);
 /// The longest the agent sleeps in one receive before it looks at its stop flag.
 const POLL: Duration = Duration::from_millis(20);
-/// How close to a watchdog deadline the agent stops blocking in the socket and polls it.
-const FINE: Duration = Duration::from_millis(5);
+/// How close to the torque-off deadline the agent stops blocking in the socket and polls it
+/// (more than two kernel ticks at 100 Hz).
+const FINE: Duration = Duration::from_millis(25);
 
 /// Settings of an [`Agent`].
 #[derive(Debug, Clone)]
@@ -275,6 +276,7 @@ impl Agent {
             let now = Instant::now();
             // The watchdog, and how long the next receive may wait.
             let mut wait = POLL;
+            let mut trip_wait = None;
             if let Some(t) = self.last_valid {
                 let quiet = now.saturating_duration_since(t);
                 if self.stats.watchdog == WatchdogState::Active {
@@ -289,20 +291,26 @@ impl Agent {
                     if quiet >= trip_after {
                         self.trip(t);
                     } else {
-                        wait = wait.min(trip_after - quiet);
+                        trip_wait = Some(trip_after - quiet);
                     }
                 }
             }
-            // Socket timeouts are rounded up to the kernel's tick (4 ms at 250 Hz): far from a
-            // deadline the receive blocks with one, near it the socket is polled every
-            // half millisecond, so the watchdog trips within a fraction of a millisecond.
-            let fine = wait <= FINE;
+            // Socket timeouts are rounded up to the kernel's tick (up to 20 ms late at 100 Hz):
+            // far from the torque-off deadline the receive blocks with one, near it the socket
+            // is polled every half millisecond, so the watchdog trips within a fraction of a
+            // millisecond. (The hold deadline only changes what telemetry reports.)
+            let fine = trip_wait.is_some_and(|w| w <= FINE);
+            if let Some(w) = trip_wait {
+                wait = if fine { w } else { wait.min(w - FINE) };
+            }
             if fine != self.polling {
                 self.socket.set_nonblocking(fine)?;
                 self.polling = fine;
             }
             if !fine {
-                self.socket.set_read_timeout(Some(wait - FINE))?;
+                // A zero timeout is an error for std's sockets.
+                self.socket
+                    .set_read_timeout(Some(wait.max(Duration::from_micros(100))))?;
             }
             match self.socket.recv_from(&mut self.rx) {
                 Ok((n, from)) => self.handle(n, from),

@@ -233,8 +233,9 @@ fn the_watchdog_turns_the_torque_off_within_100_ms_of_the_last_goal() {
         max.as_secs_f64() * 1e3
     );
     assert!(max < Duration::from_millis(100), "{latencies:?}");
-    // Not early either: the hold time (50 ms) passes with the torque on.
-    assert!(min > Duration::from_millis(50), "{latencies:?}");
+    // Not early either: the torque stays on through the hold (50 ms) and until the torque-off
+    // time less the agent's 10 ms margin.
+    assert!(min > Duration::from_millis(85), "{latencies:?}");
 }
 
 #[test]
