@@ -1,6 +1,7 @@
 //! The `caudal` command. Each subcommand is a thin call into the library crates: parsing
 //! arguments, printing tables or JSON, writing files. No physics lives here.
 
+mod agent;
 mod analyze;
 mod beam;
 mod buckle;
@@ -76,6 +77,9 @@ enum Command {
     Run(run::Args),
     /// Simulated Dynamixel servos on a pseudo-terminal: prints its path, answers until stopped.
     VirtualBus(run::VirtualArgs),
+    /// The on-board agent: owns a servo bus and serves `caudal run --robot udp` over UDP,
+    /// with a watchdog; prints its address, a summary of its counters on SIGINT/SIGTERM.
+    Agent(agent::Args),
 }
 
 /// An error the user can fix (bad file, bad option): exit code 2.
@@ -137,6 +141,7 @@ fn main() -> ExitCode {
         Command::SynthesizePool(a) => synthesize::run(a),
         Command::Run(a) => run::run(a),
         Command::VirtualBus(a) => run::virtual_bus(a),
+        Command::Agent(a) => agent::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

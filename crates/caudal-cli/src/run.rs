@@ -34,6 +34,8 @@ pub enum RobotArg {
     Twin,
     /// Servos on a Dynamixel Protocol 2.0 bus (`--port`).
     Dynamixel,
+    /// Servos behind an on-board agent (`caudal agent`) over UDP (`--agent`).
+    Udp,
 }
 
 /// Options of `caudal run`.
@@ -51,6 +53,15 @@ pub struct Args {
     /// Baud rate of the servo bus.
     #[arg(long, default_value_t = 1_000_000)]
     baud: u32,
+    /// The on-board agent's ADDR:PORT (`--robot udp`), as `caudal agent` prints it.
+    #[arg(long)]
+    agent: Option<String>,
+    /// Shared token of the agent (`--robot udp`).
+    #[arg(long, conflicts_with = "token_file")]
+    token: Option<String>,
+    /// File holding the agent's shared token (`--robot udp`).
+    #[arg(long)]
+    token_file: Option<PathBuf>,
     /// Loop rate, Hz.
     #[arg(long, default_value_t = 100.0)]
     rate_hz: f64,
@@ -370,6 +381,12 @@ pub fn run(a: Args) -> Result<()> {
                 .with_context(|| format!("opening the servo bus on {port}"))?;
             Link::Bus(Box::new(bus))
         }
+        RobotArg::Udp => Link::Bus(crate::agent::udp_bus(
+            a.agent.as_deref(),
+            a.token.as_deref(),
+            a.token_file.as_deref(),
+            ids.clone(),
+        )?),
     };
     let with_pose = a.target == RobotArg::Twin;
     let mut tel = match &a.out {
