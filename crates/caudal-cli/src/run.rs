@@ -66,6 +66,8 @@ pub struct Args {
     /// Print one JSON object with the loop's statistics.
     #[arg(long)]
     json: bool,
+    #[command(flatten)]
+    operator: crate::operator::OperatorArgs,
 }
 
 /// Options of `caudal virtual-bus`.
@@ -355,7 +357,7 @@ pub fn run(a: Args) -> Result<()> {
             joint_model: None,
         })
         .map_err(|e| UserError(e.to_string()))?;
-    let gait = built.gait;
+    let mut gait = built.gait;
     let mut gs = vec![0.0; gait.states()];
     gait.init(&mut gs);
     let mut cmd = vec![JointCommand::default(); gait.channels()];
@@ -383,6 +385,16 @@ pub fn run(a: Args) -> Result<()> {
         }
         None => None,
     };
+    let target = format!("{:?}", a.target).to_lowercase();
+    let mut op = crate::operator::Session::for_chain(
+        &a.operator,
+        &file,
+        &robot,
+        &target,
+        a.duration_s,
+        a.rate_hz,
+        a.out.as_deref(),
+    )?;
     link.torque(true)?;
     let dt = 1.0 / a.rate_hz;
     let cycles = (a.duration_s * a.rate_hz).round() as usize;
@@ -408,6 +420,15 @@ pub fn run(a: Args) -> Result<()> {
         let late = woke.saturating_duration_since(deadline).as_secs_f64();
         jitter.push(late * 1e3);
         let t = c as f64 * dt;
+        // Operator actions (console, script) steer the gait before its goals.
+        match op.poll(t, gait.as_mut()) {
+            Ok(p) if p.quit => break,
+            Ok(_) => {}
+            Err(e) => {
+                result = Err(e);
+                break;
+            }
+        }
         // Goals from the gait, clipped to range and speed.
         gait.commands(t, &gs, &mut cmd);
         for j in 0..n {
@@ -468,6 +489,14 @@ pub fn run(a: Args) -> Result<()> {
         if missed {
             misses += 1;
         }
+        let stats = crate::operator::LoopStats {
+            cycles: c + 1,
+            misses,
+            clipped,
+            watchdog_trips: trips,
+            jitter_ms: late * 1e3,
+        };
+        op.publish(t + dt, stats, &fb, pose);
         if let Some(tl) = &mut tel {
             let mut line = format!("{t:.4}");
             let mut pline = format!("{t:.4}");
@@ -498,18 +527,21 @@ pub fn run(a: Args) -> Result<()> {
     }
     // Whatever happened, the servos stop and the data are kept.
     let stopped = link.torque(false);
+    let operator_actions = op.actions();
+    let closed = op.finish();
     if let Some(tl) = &mut tel {
         tl.flush_now()?;
     }
     result?;
     stopped?;
+    closed?;
     let wall = start.elapsed().as_secs_f64();
     let p50 = percentile(&mut jitter.clone(), 0.5);
     let p99 = percentile(&mut jitter.clone(), 0.99);
     let max = jitter.iter().copied().fold(0.0, f64::max);
     let out = serde_json::json!({
         "robot": robot.name(),
-        "target": format!("{:?}", a.target).to_lowercase(),
+        "target": target,
         "rate_hz": a.rate_hz,
         "duration_s": a.duration_s,
         "wall_time_s": wall,
@@ -517,6 +549,7 @@ pub fn run(a: Args) -> Result<()> {
         "commands_clipped": clipped,
         "deadline_misses": misses,
         "watchdog_trips": trips,
+        "operator_actions": operator_actions,
         "loop_jitter_p50_ms": p50,
         "loop_jitter_p99_ms": p99,
         "loop_jitter_max_ms": max,
