@@ -16,7 +16,8 @@
 //! - [`bistable`]: the fish with tunable bistability of chapter 5 (spine chain pinned to
 //!   the five-bar by a tether);
 //! - [`rigid_tail`]: a one-joint rigid-tail fish, the worked example of adding a layout;
-//! - [`gait`]: gait settings and the CLI overrides.
+//! - [`gait`]: gait settings and the CLI overrides;
+//! - [`sensors`]: the optional `[sensors]` table (the twin's IMU and servo temperatures).
 
 pub mod bistable;
 pub mod builder;
@@ -27,6 +28,7 @@ pub mod gait;
 pub mod model;
 pub mod rigid_tail;
 pub mod robot;
+pub mod sensors;
 pub mod spec;
 
 pub use bistable::BistableFile;
@@ -37,4 +39,5 @@ pub use gait::{GaitKind, GaitSpec};
 pub use model::{BuildOptions, RobotModel};
 pub use rigid_tail::RigidTailFile;
 pub use robot::{load_robot, robot_from_table, KindFile, Robot, RobotKind};
+pub use sensors::{load_sensors, SensorsSpec};
 pub use spec::{load, parse, RobotFile};

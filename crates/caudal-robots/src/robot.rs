@@ -164,7 +164,10 @@ fn allowed_kinds() -> String {
 }
 
 /// Parse a robot from a TOML table (`path` only labels errors).
+/// The optional `[sensors]` table (any layout) is checked and set aside
+/// ([`crate::sensors::load_sensors`] reads it).
 pub fn robot_from_table(mut t: toml::Table, path: &Path) -> Result<Robot, RobotError> {
+    crate::sensors::take_sensors(&mut t, path)?;
     let key = match t.remove("kind") {
         None => KINDS[0].key.to_string(),
         Some(toml::Value::String(s)) => s,
