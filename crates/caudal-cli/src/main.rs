@@ -14,6 +14,8 @@ mod reach;
 mod reach_spine;
 mod report;
 mod run;
+mod run_fish;
+mod run_sensors;
 mod simulate;
 mod stiffness;
 mod sweep;

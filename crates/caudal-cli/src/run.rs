@@ -13,9 +13,11 @@
 //! went out for `--watchdog-s`. Telemetry goes into `--out` (docs/experiments.md): `run.toml`,
 //! `pose.csv` (the head's pose: the twin's; a real robot has none without motion capture),
 //! `power.csv` (voltage and current per servo), `joints.csv` (commanded and measured angles)
-//! and `loop.csv` (timing), flushed every second so a killed run keeps its data. Chain robots
-//! (the tadpole) only, for now.
+//! and `loop.csv` (timing), flushed every second so a killed run keeps its data; on the twin
+//! also `imu.csv` and the servos' temperatures (`crate::run_sensors`). Chain robots (the
+//! tadpole) here; the five-bar fish in `crate::run_fish`.
 
+use crate::run_sensors::{imu_row, Head, TwinSensors, IMU_HEADER};
 use crate::UserError;
 use anyhow::{Context, Result};
 use caudal_core::{Command, Gait, JointCommand, Simulator};
@@ -40,32 +42,35 @@ pub enum RobotArg {
 #[derive(clap::Args)]
 pub struct Args {
     /// Robot file (TOML); its `[gait]` is what the loop runs.
-    robot: PathBuf,
+    pub(crate) robot: PathBuf,
     /// Which robot to drive.
     #[arg(long = "robot", value_enum, default_value = "twin")]
-    target: RobotArg,
+    pub(crate) target: RobotArg,
     /// Serial port of the servo bus (`--robot dynamixel`), e.g. /dev/ttyUSB0 or the path
     /// `caudal virtual-bus` prints.
     #[arg(long)]
-    port: Option<String>,
+    pub(crate) port: Option<String>,
     /// Baud rate of the servo bus.
     #[arg(long, default_value_t = 1_000_000)]
-    baud: u32,
+    pub(crate) baud: u32,
     /// Loop rate, Hz.
     #[arg(long, default_value_t = 100.0)]
-    rate_hz: f64,
+    pub(crate) rate_hz: f64,
     /// How long to run, s.
     #[arg(long, default_value_t = 10.0)]
-    duration_s: f64,
+    pub(crate) duration_s: f64,
     /// Torque off when no goal went out for this long, s.
     #[arg(long, default_value_t = 0.1)]
-    watchdog_s: f64,
+    pub(crate) watchdog_s: f64,
     /// Folder for the telemetry (created).
     #[arg(long)]
-    out: Option<PathBuf>,
+    pub(crate) out: Option<PathBuf>,
     /// Print one JSON object with the loop's statistics.
     #[arg(long)]
-    json: bool,
+    pub(crate) json: bool,
+    /// The fish's online changes (slider, mode, bias).
+    #[command(flatten)]
+    pub(crate) fish: crate::run_fish::FishArgs,
 }
 
 /// Options of `caudal virtual-bus`.
@@ -147,7 +152,7 @@ impl Link {
         }
     }
     /// Advance the twin to `t` and read the servos.
-    fn read(&mut self, t: f64, out: &mut [ServoFeedback]) -> Result<Option<[f64; 3]>> {
+    fn read(&mut self, t: f64, out: &mut [ServoFeedback]) -> Result<Option<Head>> {
         match self {
             Link::Twin(tw) => {
                 tw.sim.advance_to(t)?;
@@ -177,7 +182,7 @@ impl Link {
                         error_status: 0,
                     };
                 }
-                Ok(Some(o.head_pose()))
+                Ok(Some(Head::of(&o)))
             }
             Link::Bus(b) => {
                 b.read_feedback(out)?;
@@ -194,16 +199,20 @@ impl Link {
 }
 
 /// Telemetry files of a run, flushed every second.
-struct Telemetry {
+pub(crate) struct Telemetry {
     joints: std::io::BufWriter<std::fs::File>,
     power: std::io::BufWriter<std::fs::File>,
-    pose: Option<std::io::BufWriter<std::fs::File>>,
+    /// `pose.csv` (the twin only).
+    pub(crate) pose: Option<std::io::BufWriter<std::fs::File>>,
+    /// `imu.csv` (the twin only).
+    pub(crate) imu: Option<std::io::BufWriter<std::fs::File>>,
     timing: std::io::BufWriter<std::fs::File>,
     last_flush: Instant,
 }
 
 impl Telemetry {
-    fn create(dir: &Path, n: usize, with_pose: bool) -> Result<Self> {
+    /// The files of a run with `n` servos in `dir` (created); pose and IMU with the twin.
+    pub(crate) fn create(dir: &Path, n: usize, with_pose: bool) -> Result<Self> {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         let file = |name: &str| -> Result<std::io::BufWriter<std::fs::File>> {
             let p = dir.join(name);
@@ -222,37 +231,85 @@ impl Telemetry {
             ));
             phead.push_str(&format!(",voltage_{k}_v,current_{k}_a"));
         }
+        // Temperatures after the joints' columns (those keep four columns per joint).
+        for k in 1..=n {
+            head.push_str(&format!(",temperature_{k}_c"));
+        }
         writeln!(joints, "{head}")?;
         writeln!(power, "{phead}")?;
         writeln!(timing, "t_s,jitter_ms,work_ms,missed")?;
-        let pose = if with_pose {
+        let (pose, imu) = if with_pose {
             let mut p = file("pose.csv")?;
             writeln!(p, "t_s,x_m,y_m,yaw_deg")?;
-            Some(p)
+            let mut i = file("imu.csv")?;
+            writeln!(i, "{IMU_HEADER}")?;
+            (Some(p), Some(i))
         } else {
-            None
+            (None, None)
         };
         Ok(Self {
             joints,
             power,
             pose,
+            imu,
             timing,
             last_flush: Instant::now(),
         })
     }
 
-    fn flush_now(&mut self) -> Result<()> {
+    /// One cycle's rows of `joints.csv`, `power.csv` and `loop.csv`.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn row(
+        &mut self,
+        t: f64,
+        goals: &[f64],
+        clipped: &[bool],
+        fb: &[ServoFeedback],
+        late: f64,
+        work: f64,
+        missed: bool,
+    ) -> Result<()> {
+        let mut line = format!("{t:.4}");
+        let mut pline = format!("{t:.4}");
+        for j in 0..goals.len() {
+            line.push_str(&format!(
+                ",{:.4},{},{:.4},{:.3}",
+                goals[j].to_degrees(),
+                u8::from(clipped[j]),
+                fb[j].position_rad.to_degrees(),
+                fb[j].velocity_rad_s.to_degrees()
+            ));
+            pline.push_str(&format!(",{:.3},{:.4}", fb[j].voltage_v, fb[j].current_a));
+        }
+        for f in fb.iter().take(goals.len()) {
+            line.push_str(&format!(",{:.3}", f.temperature_c));
+        }
+        writeln!(self.joints, "{line}")?;
+        writeln!(self.power, "{pline}")?;
+        writeln!(
+            self.timing,
+            "{t:.4},{:.4},{:.4},{}",
+            late * 1e3,
+            work * 1e3,
+            u8::from(missed)
+        )?;
+        Ok(())
+    }
+
+    /// Write everything out now.
+    pub(crate) fn flush_now(&mut self) -> Result<()> {
         self.joints.flush()?;
         self.power.flush()?;
         self.timing.flush()?;
-        if let Some(p) = &mut self.pose {
+        for p in [&mut self.pose, &mut self.imu].into_iter().flatten() {
             p.flush()?;
         }
         self.last_flush = Instant::now();
         Ok(())
     }
 
-    fn maybe_flush(&mut self) -> Result<()> {
+    /// Write out when the last flush is a second old.
+    pub(crate) fn maybe_flush(&mut self) -> Result<()> {
         if self.last_flush.elapsed() >= Duration::from_secs(1) {
             self.flush_now()?;
         }
@@ -261,16 +318,20 @@ impl Telemetry {
 }
 
 /// `run.toml` of the telemetry folder: the conditions `caudal analyze` reads.
-fn write_run_toml(
+pub(crate) fn write_run_toml(
     dir: &Path,
     robot_path: &Path,
     robot: &caudal_robots::Robot,
     duration: f64,
 ) -> Result<()> {
     let g = robot.gait();
+    // Mass and length only: a small stroke builds whatever the gait asks of a mechanism.
     let m = robot
         .build(&BuildOptions {
-            gait: g.clone(),
+            gait: caudal_robots::GaitSpec {
+                amplitude_deg: g.amplitude_deg.min(1.0),
+                ..g.clone()
+            },
             thrust_test: false,
             current_m_s: None,
             joint_model: None,
@@ -288,7 +349,7 @@ fn write_run_toml(
     t.insert("mass_kg".into(), m.mass.into());
     t.insert("body_length_m".into(), m.body_length.into());
     let mut gt = toml::Table::new();
-    gt.insert("kind".into(), "cpg".into());
+    gt.insert("kind".into(), format!("{:?}", g.kind).to_lowercase().into());
     gt.insert("amplitude_deg".into(), g.amplitude_deg.into());
     gt.insert("frequency_hz".into(), g.frequency_hz.into());
     gt.insert("phase_lag_deg".into(), g.phase_lag_deg.into());
@@ -309,7 +370,7 @@ fn write_run_toml(
 }
 
 /// Percentile `p` (0–1) of `v` (sorted in place).
-fn percentile(v: &mut [f64], p: f64) -> f64 {
+pub(crate) fn percentile(v: &mut [f64], p: f64) -> f64 {
     if v.is_empty() {
         return 0.0;
     }
@@ -336,6 +397,18 @@ pub fn run(a: Args) -> Result<()> {
     if !(a.watchdog_s.is_finite() && a.watchdog_s > 0.0) {
         return Err(UserError(format!("--watchdog-s = {} must be > 0", a.watchdog_s)).into());
     }
+    let any = load_robot(&a.robot).map_err(|e| UserError(e.to_string()))?;
+    if let Some(drive) = crate::run_fish::FishDrive::of(&any) {
+        return crate::run_fish::run(&a, &any, drive?);
+    }
+    if a.fish.any() {
+        return Err(UserError(
+            "--slider-m, --mode and --bias-deg are for the five-bar fish".into(),
+        )
+        .into());
+    }
+    let sensors_spec =
+        caudal_robots::load_sensors(&a.robot).map_err(|e| UserError(e.to_string()))?;
     let (robot, file) = chain_file(&a.robot)?;
     let limits = Limits {
         range: file
@@ -346,6 +419,7 @@ pub fn run(a: Args) -> Result<()> {
         speed: file.servo.no_load_speed_rpm * std::f64::consts::TAU / 60.0,
     };
     let n = limits.range.len();
+    let mut sensors = TwinSensors::new(&sensors_spec, n);
     // The "laptop": the file's gait, integrated by the loop (RK4 at the loop's step).
     let built = robot
         .build(&BuildOptions {
@@ -392,6 +466,7 @@ pub fn run(a: Args) -> Result<()> {
     let mut last = vec![0.0; n];
     let (mut sent, mut clipped, mut misses, mut trips) = (0usize, 0usize, 0usize, 0usize);
     let mut jitter = Vec::with_capacity(cycles);
+    let mut work_s = Vec::with_capacity(cycles);
     let mut k1 = vec![0.0; gs.len()];
     let (mut k2, mut k3, mut k4, mut tmp) =
         (k1.clone(), k1.clone(), k1.clone(), vec![0.0; gs.len()]);
@@ -437,12 +512,22 @@ pub fn run(a: Args) -> Result<()> {
         sent += 1;
         last_sent = Instant::now();
         last.copy_from_slice(&goals);
-        let pose = match link.read(t + dt, &mut fb) {
+        let head = match link.read(t + dt, &mut fb) {
             Ok(p) => p,
             Err(e) => {
                 result = Err(e);
                 break;
             }
+        };
+        // The twin's sensors: servo temperatures (I² R) and the IMU.
+        let imu = if let Some(h) = &head {
+            let currents: Vec<f64> = fb.iter().map(|f| f.current_a).collect();
+            for (f, &tc) in fb.iter_mut().zip(sensors.heat(dt, &currents)) {
+                f.temperature_c = tc;
+            }
+            sensors.imu(t + dt, h)
+        } else {
+            None
         };
         // Advance the gait to the next cycle (RK4).
         if !gs.is_empty() {
@@ -464,34 +549,19 @@ pub fn run(a: Args) -> Result<()> {
             }
         }
         let work = woke.elapsed().as_secs_f64();
+        work_s.push(work);
         let missed = Instant::now() > start + Duration::from_secs_f64((c + 1) as f64 * dt);
         if missed {
             misses += 1;
         }
         if let Some(tl) = &mut tel {
-            let mut line = format!("{t:.4}");
-            let mut pline = format!("{t:.4}");
-            for j in 0..n {
-                line.push_str(&format!(
-                    ",{:.4},{},{:.4},{:.3}",
-                    goals[j].to_degrees(),
-                    u8::from(clipped_now[j]),
-                    fb[j].position_rad.to_degrees(),
-                    fb[j].velocity_rad_s.to_degrees()
-                ));
-                pline.push_str(&format!(",{:.3},{:.4}", fb[j].voltage_v, fb[j].current_a));
-            }
-            writeln!(tl.joints, "{line}")?;
-            writeln!(tl.power, "{pline}")?;
-            writeln!(
-                tl.timing,
-                "{t:.4},{:.4},{:.4},{}",
-                late * 1e3,
-                work * 1e3,
-                u8::from(missed)
-            )?;
-            if let (Some(p), Some([x, y, yaw])) = (&mut tl.pose, pose) {
+            tl.row(t, &goals, &clipped_now, &fb, late, work, missed)?;
+            if let (Some(p), Some(h)) = (&mut tl.pose, &head) {
+                let [x, y, yaw] = h.pose;
                 writeln!(p, "{:.4},{x:.6},{y:.6},{:.4}", t + dt, yaw.to_degrees())?;
+            }
+            if let (Some(f), Some(s)) = (&mut tl.imu, &imu) {
+                writeln!(f, "{}", imu_row(s))?;
             }
             tl.maybe_flush()?;
         }
@@ -507,6 +577,8 @@ pub fn run(a: Args) -> Result<()> {
     let p50 = percentile(&mut jitter.clone(), 0.5);
     let p99 = percentile(&mut jitter.clone(), 0.99);
     let max = jitter.iter().copied().fold(0.0, f64::max);
+    let busy: f64 = work_s.iter().sum();
+    let work_p99 = percentile(&mut work_s.clone(), 0.99);
     let out = serde_json::json!({
         "robot": robot.name(),
         "target": format!("{:?}", a.target).to_lowercase(),
@@ -520,6 +592,9 @@ pub fn run(a: Args) -> Result<()> {
         "loop_jitter_p50_ms": p50,
         "loop_jitter_p99_ms": p99,
         "loop_jitter_max_ms": max,
+        // Simulated seconds per second of the loop's work, and the period over the p99 work.
+        "realtime_factor": if busy > 0.0 { sent as f64 * dt / busy } else { f64::INFINITY },
+        "twin_margin_p99": if work_p99 > 0.0 { dt / work_p99 } else { f64::INFINITY },
         "out": a.out.as_ref().map(|p| p.display().to_string()),
     });
     if a.json {
@@ -535,8 +610,13 @@ pub fn run(a: Args) -> Result<()> {
 
 /// Run `caudal virtual-bus`: print the pseudo-terminal's path, answer until stopped.
 pub fn virtual_bus(a: VirtualArgs) -> Result<()> {
-    let (_, file) = chain_file(&a.robot)?;
-    let ids: Vec<u8> = (1..=file.links.len() as u8).collect();
+    let any = load_robot(&a.robot).map_err(|e| UserError(e.to_string()))?;
+    let n = if crate::run_fish::FishDrive::of(&any).is_some() {
+        2 // the five-bar's servos A and B
+    } else {
+        chain_file(&a.robot)?.1.links.len()
+    };
+    let ids: Vec<u8> = (1..=n as u8).collect();
     let handle = caudal_runtime::virtual_bus::VirtualBus::spawn(ids, Default::default())
         .context("starting the virtual servo bus")?;
     println!("{}", handle.path());
