@@ -90,7 +90,7 @@ fn chain_file(path: &Path) -> Result<(caudal_robots::Robot, RobotFile)> {
     let robot = load_robot(path).map_err(|e| UserError(e.to_string()))?;
     let file = robot.get::<RobotFile>().cloned().ok_or_else(|| {
         UserError(format!(
-            "{}: caudal run drives chain robots (the tadpole) for now; '{}' is another kind",
+            "{}: caudal run drives chain robots (the tadpole) and the five-bar fish; '{}' is another kind",
             path.display(),
             robot.name()
         ))
