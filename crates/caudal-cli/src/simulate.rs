@@ -5,14 +5,12 @@
 
 use crate::{classify, UserError};
 use anyhow::{Context, Result};
-use caudal_core::{MetricValue, Trajectory};
-use caudal_io::{Panel, Series, Snapshot, Table};
-use caudal_robots::spec::JointModel;
-use caudal_robots::GaitKind;
-use caudal_study::{run_robot, Case, CaseOutput};
-use serde_json::{json, Value};
+use caudal_core::Trajectory;
+use caudal_io::{Panel, Series, Snapshot};
+use caudal_study::simulate::{self, SimulateOptions};
+use caudal_study::CaseOutput;
+use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 /// Options of `caudal simulate`.
 #[derive(clap::Args)]
@@ -75,153 +73,34 @@ pub struct Args {
 /// Run the command.
 pub fn run(a: Args) -> Result<()> {
     let file = caudal_robots::load_robot(&a.robot).map_err(|e| UserError(e.to_string()))?;
-    let mut gait = file.gait().clone();
-    if gait.kind != GaitKind::Cpg
-        && gait.kind != GaitKind::Wave
-        && (a.phase_lag_deg.is_some() || a.gait.is_some())
-    {
-        return Err(UserError(format!(
-            "{} is not driven by joint waves (gait.kind = {:?}): --phase-lag-deg and --gait do not apply",
-            a.robot.display(),
-            gait.kind
-        ))
-        .into());
-    }
-    let spine_driven = matches!(gait.kind, GaitKind::Monostable | GaitKind::Bistable);
-    if !spine_driven && (a.mode.is_some() || a.gamma_m.is_some() || a.delta_l_m.is_some()) {
-        return Err(UserError(format!(
-            "{} is not a bistable-fish robot (gait.kind = {:?}): --mode, --gamma-m and --delta-l-m do not apply",
-            a.robot.display(),
-            gait.kind
-        ))
-        .into());
-    }
-    // Flags that would be ignored are refused (issue 13, item 8).
-    let final_kind = match a.mode.as_deref() {
-        Some("bistable") => GaitKind::Bistable,
-        Some(_) => GaitKind::Monostable,
-        None => gait.kind,
-    };
-    if final_kind == GaitKind::Monostable && a.delta_l_m.is_some() {
-        return Err(UserError(
-            "--delta-l-m sets the bistable path's precompression: it does not apply to the monostable mode (use --mode bistable, or drop it)".into(),
-        )
-        .into());
-    }
-    if final_kind == GaitKind::Bistable && a.gamma_m.is_some() {
-        return Err(UserError(
-            "--gamma-m sets the monostable arc: it does not apply to the bistable mode (use --mode monostable, or drop it)".into(),
-        )
-        .into());
-    }
-    let final_wave = match a.gait.as_deref() {
-        Some(g) => g == "wave",
-        None => gait.kind == GaitKind::Wave,
-    };
-    if final_wave && a.phase_lag_deg.is_some() {
-        return Err(UserError(
-            "--phase-lag-deg is the CPG's phase lag: the wave gait (eqs. 2.1–2.3) takes its body wave from the robot file, so it does not apply (use --gait cpg, or drop it)".into(),
-        )
-        .into());
-    }
-    if let Some(m) = &a.mode {
-        gait.kind = if m == "bistable" {
-            GaitKind::Bistable
-        } else {
-            GaitKind::Monostable
-        };
-    }
-    if let Some(v) = a.gamma_m {
-        gait.gamma_m = v;
-    }
-    if let Some(v) = a.delta_l_m {
-        gait.delta_l_m = v;
-    }
-    if let Some(v) = a.amplitude_deg {
-        gait.amplitude_deg = v;
-    }
-    if let Some(v) = a.frequency_hz {
-        gait.frequency_hz = v;
-    }
-    if let Some(v) = a.phase_lag_deg {
-        gait.phase_lag_deg = v;
-    }
-    if let Some(v) = a.bias_deg {
-        gait.bias_deg = v;
-    }
-    if let Some(g) = &a.gait {
-        gait.kind = if g == "wave" {
-            GaitKind::Wave
-        } else {
-            GaitKind::Cpg
-        };
-    }
-    for (name, v, lo, hi) in [
-        ("--duration-s", a.duration_s, 1e-3, 1e6),
-        ("--current-m-s", a.current_m_s, -5.0, 5.0),
-        ("--rtol", a.rtol, 1e-12, 0.1),
-        ("--atol", a.atol, 1e-15, 1.0),
-    ] {
-        if let Some(v) = v {
-            if !(v.is_finite() && v >= lo && v <= hi) {
-                return Err(UserError(format!(
-                    "{name} = {v} is out of range: {lo} ≤ {name} ≤ {hi}"
-                ))
-                .into());
-            }
-        }
-    }
-    if let Some(s) = a.samples_per_cycle {
-        if !(4..=10_000).contains(&s) {
-            return Err(UserError(format!(
-                "--samples-per-cycle = {s} is out of range: 4 ≤ --samples-per-cycle ≤ 10000"
-            ))
-            .into());
-        }
-    }
-    let case = Case {
-        gait: gait.clone(),
-        thrust_test: a.thrust_test,
-        current_m_s: a.current_m_s,
-        joint_model: a.servo_model.then_some(JointModel::Servo),
+    let label = a.robot.display().to_string();
+    let opts = SimulateOptions {
+        amplitude_deg: a.amplitude_deg,
+        frequency_hz: a.frequency_hz,
+        phase_lag_deg: a.phase_lag_deg,
+        bias_deg: a.bias_deg,
         duration_s: a.duration_s,
+        current_m_s: a.current_m_s,
+        thrust_test: a.thrust_test,
+        servo_model: a.servo_model,
+        gait: a.gait.clone(),
+        mode: a.mode.clone(),
+        gamma_m: a.gamma_m,
+        delta_l_m: a.delta_l_m,
         rtol: a.rtol,
         atol: a.atol,
         samples_per_cycle: a.samples_per_cycle,
     };
+    // The checks and the summary live in caudal-study, shared with the Python package.
+    let case = simulate::prepare(&file, &label, &opts).map_err(|e| UserError(e.0))?;
     if let Some(dir) = &a.out {
         crate::prepare_out(dir)?;
     }
-    let t0 = Instant::now();
-    let out = run_robot(&file, &case).map_err(classify)?;
-    let wall = t0.elapsed().as_secs_f64();
+    let sim = simulate::simulate(&file, &label, &case).map_err(classify)?;
+    let (out, summary) = (sim.output, sim.summary);
     for w in &out.warnings {
         eprintln!("warning: {w}");
     }
-    let inputs = json!({
-        "robot": file.name(),
-        "robot_file": a.robot.display().to_string(),
-        "gait": match gait.kind {
-            GaitKind::Wave => "wave",
-            GaitKind::Cpg => "cpg",
-            GaitKind::Stroke => "stroke",
-            GaitKind::Monostable => "monostable",
-            GaitKind::Bistable => "bistable",
-            GaitKind::Direct => "direct",
-        },
-        "amplitude_deg": gait.amplitude_deg,
-        "frequency_hz": gait.frequency_hz,
-        "phase_lag_deg": if !matches!(gait.kind, GaitKind::Cpg | GaitKind::Wave) { serde_json::Value::Null } else { json!(gait.phase_lag_deg) },
-        "stroke_ratio": gait.stroke_ratio,
-        "gamma_m": if gait.kind == GaitKind::Monostable { json!(gait.gamma_m) } else { serde_json::Value::Null },
-        "delta_l_m": if gait.kind == GaitKind::Bistable { json!(gait.delta_l_m) } else { serde_json::Value::Null },
-        "bias_deg": gait.bias_deg,
-        "duration_s": out.trajectory.t.last().copied().unwrap_or(0.0),
-        "current_m_s": a.current_m_s.unwrap_or(file.fluid().current_m_s),
-        "thrust_test": a.thrust_test,
-        "joint_model": if a.servo_model { "servo" } else { "ideal" },
-    });
-    let summary = summary_json(&out, wall, inputs);
     if let Some(dir) = &a.out {
         write_outputs(dir, &out, &summary)
             .with_context(|| format!("writing outputs into {}", dir.display()))?;
@@ -235,39 +114,6 @@ pub fn run(a: Args) -> Result<()> {
         }
     }
     Ok(())
-}
-
-fn summary_json(out: &CaseOutput, wall: f64, inputs: Value) -> Value {
-    let st = out.trajectory.stats;
-    // The summary's keys (`speed_m_s`, …) come from `Summary::entries`, written once.
-    let mut o = serde_json::Map::new();
-    for (key, v) in out.summary.entries() {
-        o.insert(key.to_string(), metric_json(v));
-    }
-    o.insert("wall_time_s".into(), json!(wall));
-    o.insert(
-        "solver".into(),
-        json!({
-            "method": "ROS34PW2",
-            "steps": st.steps,
-            "rejected": st.rejected,
-            "rhs_evals": st.rhs_evals,
-            "factorizations": st.factorizations,
-        }),
-    );
-    o.insert("inputs".into(), inputs);
-    o.insert("warnings".into(), json!(out.warnings));
-    Value::Object(o)
-}
-
-/// A summary figure as JSON: `null` where missing or not finite.
-fn metric_json(v: MetricValue) -> Value {
-    match v {
-        MetricValue::Number(x) => json!(x),
-        MetricValue::Missing => Value::Null,
-        MetricValue::Flag(b) => json!(b),
-        MetricValue::Count(n) => json!(n),
-    }
 }
 
 fn print_table(s: &Value) {
@@ -327,49 +173,9 @@ fn print_table(s: &Value) {
     );
 }
 
-/// Time-series table with unit-named columns.
-pub fn table(out: &CaseOutput) -> Table {
-    let tr = &out.trajectory;
-    let mut t = Table::new();
-    t.push("t_s", tr.t.clone());
-    t.push("head_x_m", tr.x.clone());
-    t.push("head_y_m", tr.y.clone());
-    t.push(
-        "head_yaw_deg",
-        tr.yaw.iter().map(|v| v.to_degrees()).collect(),
-    );
-    t.push("forward_speed_m_s", tr.u.clone());
-    t.push("lateral_speed_m_s", tr.v.clone());
-    t.push(
-        "yaw_rate_deg_s",
-        tr.yaw_rate.iter().map(|v| v.to_degrees()).collect(),
-    );
-    t.push("power_w", tr.power.clone());
-    t.push("electrical_power_w", tr.electrical_power.clone());
-    t.push("thrust_n", tr.thrust.clone());
-    t.push("fin_tip_lateral_m", tr.tip_lateral.clone());
-    t.push("work_j", tr.quad.iter().map(|q| q[0]).collect());
-    t.push(
-        "electrical_energy_j",
-        tr.quad.iter().map(|q| q[1]).collect(),
-    );
-    for (b, name) in out.body_names.iter().enumerate().skip(1) {
-        t.push(
-            format!("{name}_angle_deg"),
-            tr.joint_angle[b].iter().map(|v| v.to_degrees()).collect(),
-        );
-    }
-    for (b, name) in out.body_names.iter().enumerate().skip(1) {
-        if name.starts_with("link") {
-            t.push(format!("{name}_torque_n_m"), tr.joint_torque[b].clone());
-        }
-    }
-    t
-}
-
 fn write_outputs(dir: &Path, out: &CaseOutput, summary: &Value) -> Result<()> {
     crate::prepare_out(dir)?;
-    let t = table(out);
+    let t = simulate::table(out);
     caudal_io::write_csv(&dir.join("timeseries.csv"), &t)?;
     caudal_io::write_parquet(&dir.join("timeseries.parquet"), &t)?;
     caudal_io::write_json_atomic(&dir.join("summary.json"), summary)?;
