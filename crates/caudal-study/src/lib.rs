@@ -14,8 +14,8 @@ pub mod identify;
 pub mod modulation;
 pub mod optimize;
 pub mod pool;
-pub mod stiffness_fish;
 pub mod simulate;
+pub mod stiffness_fish;
 pub mod study;
 pub mod tadpole;
 

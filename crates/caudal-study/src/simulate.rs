@@ -53,11 +53,7 @@ pub struct SimulateInputError(pub String);
 
 /// Check the options against the robot (`label` names it in messages, e.g. its path) and
 /// build the case: the file's gait with the overrides applied.
-pub fn prepare(
-    file: &Robot,
-    label: &str,
-    a: &SimulateOptions,
-) -> Result<Case, SimulateInputError> {
+pub fn prepare(file: &Robot, label: &str, a: &SimulateOptions) -> Result<Case, SimulateInputError> {
     let err = |s: String| Err(SimulateInputError(s));
     let mut gait = file.gait().clone();
     if gait.kind != GaitKind::Cpg
@@ -82,10 +78,7 @@ pub fn prepare(
     ] {
         if let Some(v) = v {
             if !allowed.contains(&v.as_str()) {
-                return err(format!(
-                    "{name} = {v} is not one of {}",
-                    allowed.join(", ")
-                ));
+                return err(format!("{name} = {v} is not one of {}", allowed.join(", ")));
             }
         }
     }
@@ -300,4 +293,3 @@ pub fn table(out: &CaseOutput) -> Table {
     }
     t
 }
-
