@@ -12,7 +12,9 @@
 //! amplitude and the bias to zero through the CPG and keeps the setpoints; "Forward" ramps them
 //! back. Stiffness (the slider's free length L_s) and the spine's mode are setpoints of the
 //! fish robots only: they are handed on as a [`FishChange`] for the fish gaits, and on a robot
-//! without them the action is logged as not applicable.
+//! without them the action is logged as not applicable. What carries an action to the gait is
+//! a [`Steer`]: the CPG's commands for the chain robots, the fish's drive for the five-bar
+//! fish (`crate::run_fish`, with its own bounds); what it refuses is logged, never dropped.
 
 use crate::UserError;
 use anyhow::{Context, Result};
@@ -284,15 +286,42 @@ impl GaitSetpoint {
         }
     }
 
+    /// The setpoints of a five-bar fish running `gait`: frequency [`MIN_FREQUENCY_HZ`] …
+    /// `max_frequency_hz`, amplitude 0 … `amplitude_max`, bias ± `bias_max` (rad; the fish's
+    /// drive works these out from its mechanism, `crate::run_fish`).
+    pub fn for_fish(
+        gait: &GaitSpec,
+        max_frequency_hz: f64,
+        amplitude_max: f64,
+        bias_max: f64,
+    ) -> Self {
+        let amplitude = gait.amplitude_deg.to_radians();
+        Self {
+            amplitude,
+            frequency: gait.frequency_hz,
+            phase_lag: 0.0,
+            bias: gait.bias_deg.to_radians(),
+            free_length: None,
+            mode: None,
+            running: true,
+            bounds: Bounds {
+                amplitude_max: amplitude_max.max(amplitude),
+                frequency: (
+                    MIN_FREQUENCY_HZ.min(gait.frequency_hz),
+                    max_frequency_hz.max(gait.frequency_hz),
+                ),
+                bias_max,
+            },
+        }
+    }
+
     /// With a free length L_s the stiffness actions move (the stiffness fish).
-    #[allow(dead_code)] // for the fish robots' gaits, which `caudal run` does not drive yet
     pub fn with_free_length(mut self, l: FreeLength) -> Self {
         self.free_length = Some(l);
         self
     }
 
     /// With a spine mode the toggle switches (the bistable fish).
-    #[allow(dead_code)] // for the bistable fish's gait, which `caudal run` does not drive yet
     pub fn with_mode(mut self, m: Mode) -> Self {
         self.mode = Some(m);
         self
@@ -603,8 +632,43 @@ pub struct LoopStats {
 pub struct Poll {
     /// End the run.
     pub quit: bool,
-    /// Fish setpoints for the fish gaits, in order (none on a chain robot).
-    pub fish: Vec<FishChange>,
+}
+
+/// Why a gait did not take an applied action.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Refusal {
+    /// The robot's drive has no such change (the reason).
+    NotApplicable(String),
+    /// The drive refused the change (the reason).
+    Refused(String),
+}
+
+/// What the operator steers: the chain robots' CPG or a fish's drive.
+pub trait Steer {
+    /// Carry the applied action `a` (its effect `e`, the setpoints after it `sp`) to the gait
+    /// at `t`; on a refusal nothing may have changed.
+    fn take(&mut self, t: f64, a: Action, e: &Effect, sp: &GaitSetpoint) -> Result<(), Refusal>;
+    /// Put the gait back at the setpoints `sp` after a refusal.
+    fn restore(&mut self, t: f64, sp: &GaitSetpoint);
+}
+
+/// The CPG of a chain robot: the effect's commands, in order.
+struct CpgSteer<'a>(&'a mut dyn Gait);
+
+impl Steer for CpgSteer<'_> {
+    fn take(&mut self, t: f64, _a: Action, e: &Effect, _sp: &GaitSetpoint) -> Result<(), Refusal> {
+        for c in &e.commands {
+            self.0
+                .steer(t, c)
+                .map_err(|err| Refusal::Refused(format!("refused by the gait: {err}")))?;
+        }
+        Ok(())
+    }
+    fn restore(&mut self, t: f64, sp: &GaitSetpoint) {
+        for c in sp.commands() {
+            let _ = self.0.steer(t, &c);
+        }
+    }
 }
 
 /// The operator hook of the loop: sources of actions, setpoints, `operator.csv`, status.
@@ -686,14 +750,33 @@ impl Session {
         Self::start(a, sp, status, out)
     }
 
+    /// The session of a five-bar fish with setpoints `sp` (`GaitSetpoint::for_fish`).
+    pub fn for_fish(
+        a: &OperatorArgs,
+        robot: &str,
+        target: &str,
+        duration_s: f64,
+        rate_hz: f64,
+        sp: GaitSetpoint,
+        out: Option<&Path>,
+    ) -> Result<Self> {
+        let status = Status::new(robot, target, duration_s, rate_hz, sp.clone());
+        Self::start(a, sp, status, out)
+    }
+
     /// Actions applied so far.
     pub fn actions(&self) -> usize {
         self.actions
     }
 
     /// Once per cycle at loop time `t`, before the goals: take the script's due actions and
-    /// whatever the console sent (without blocking), and steer the gait.
+    /// whatever the console sent (without blocking), and steer the gait (the CPG).
     pub fn poll(&mut self, t: f64, gait: &mut dyn Gait) -> Result<Poll> {
+        self.poll_with(t, &mut CpgSteer(gait))
+    }
+
+    /// [`Session::poll`] for any [`Steer`] (a fish's drive).
+    pub fn poll_with(&mut self, t: f64, steer: &mut dyn Steer) -> Result<Poll> {
         let mut due = Vec::new();
         while let Some(&(ts, a)) = self.script.get(self.next) {
             if ts > t + 1e-9 {
@@ -718,23 +801,21 @@ impl Session {
         for a in due {
             let before = self.setpoint.clone();
             let mut e = self.setpoint.apply(a);
-            for c in &e.commands {
-                if let Err(err) = gait.steer(t, c) {
+            if e.outcome == Outcome::Applied {
+                if let Err(r) = steer.take(t, a, &e, &self.setpoint) {
                     // Back to the setpoints the gait had.
                     self.setpoint = before;
-                    for c in self.setpoint.commands() {
-                        let _ = gait.steer(t, &c);
-                    }
-                    e.outcome = Outcome::Refused(err.to_string());
-                    e.note = format!("refused by the gait: {err}");
+                    steer.restore(t, &self.setpoint);
+                    (e.outcome, e.note) = match r {
+                        Refusal::NotApplicable(why) => (Outcome::NotApplicable, why),
+                        Refusal::Refused(why) => (Outcome::Refused(why.clone()), why),
+                    };
                     e.fish = None;
-                    break;
                 }
             }
             self.actions += 1;
             self.record(t, a, &e)?;
             poll.quit |= e.outcome == Outcome::Quit;
-            poll.fish.extend(e.fish);
         }
         Ok(poll)
     }

@@ -26,6 +26,7 @@
 //! `K_s = E I / L_s`, eqs. 4.14–4.16) with the state carried over, each time the slider has
 //! moved [`SLIDER_REBUILD_M`] or reached its target.
 
+use crate::operator::{self, Action, FishChange, Refusal};
 use crate::run::{percentile, write_run_toml, Args, RobotArg, Telemetry};
 use crate::run_sensors::{imu_row, Head, TwinSensors};
 use crate::UserError;
@@ -154,10 +155,69 @@ impl Ramp {
     }
 }
 
+/// A frequency moving smoothly (smoothstep) from one setting to the next, and the phase it
+/// carries: the phase (cycles) is the frequency's integral, so it never jumps.
+#[derive(Clone, Copy, Debug)]
+struct Beat {
+    /// Phase at `t0`, cycles.
+    phase0: f64,
+    from: f64,
+    to: f64,
+    t0: f64,
+    duration: f64,
+}
+
+impl Beat {
+    fn steady(f: f64) -> Self {
+        Self {
+            phase0: 0.0,
+            from: f,
+            to: f,
+            t0: 0.0,
+            duration: 0.0,
+        }
+    }
+    /// Frequency at `t`, Hz.
+    fn frequency(&self, t: f64) -> f64 {
+        if self.duration <= 0.0 {
+            return self.to;
+        }
+        self.from + (self.to - self.from) * smooth((t - self.t0) / self.duration)
+    }
+    /// Phase at `t`, cycles: ∫ f dt, with ∫₀ᵘ smoothstep = u³ − u⁴/2.
+    fn phase(&self, t: f64) -> f64 {
+        let d = self.duration;
+        let tau = t - self.t0;
+        if d <= 0.0 || tau >= d {
+            let ramp = if d > 0.0 {
+                d * (self.from + 0.5 * (self.to - self.from))
+            } else {
+                0.0
+            };
+            return self.phase0 + ramp + self.to * (tau - d.max(0.0));
+        }
+        let u = (tau / d).max(0.0);
+        self.phase0 + d * (self.from * u + (self.to - self.from) * (u.powi(3) - 0.5 * u.powi(4)))
+    }
+    /// Move to `f` from `t` over `duration`, the phase carried on.
+    fn set(&mut self, t: f64, f: f64, duration: f64) {
+        *self = Self {
+            phase0: self.phase(t),
+            from: self.frequency(t),
+            to: f,
+            t0: t,
+            duration,
+        };
+    }
+}
+
 /// The stiffness fish's gait on the laptop: θ₁ stroke on the slider's arc.
 struct StiffnessGait {
     file: FishFile,
+    /// The stroke's shape (amplitude, frequency and phase come from the ramps below).
     stroke: Stroke,
+    beat: Beat,
+    amplitude: Ramp,
     bias: Ramp,
     slider: Ramp,
 }
@@ -168,8 +228,10 @@ struct BistableGait {
     file: BistableFile,
     spec: GaitSpec,
     drive: SpineDrive,
-    /// The path being blended out, the blend's start and length.
-    blend: Option<(SpineDrive, f64, f64)>,
+    /// Start of `drive`'s time (its phase is 0 there: a beat boundary).
+    t0: f64,
+    /// The path being blended out (and its start of time), the blend's start and length.
+    blend: Option<(SpineDrive, f64, f64, f64)>,
     /// A requested spec waiting for the next beat boundary.
     pending: Option<GaitSpec>,
     switches: Vec<f64>,
@@ -180,11 +242,16 @@ impl BistableGait {
         1.0 / self.spec.frequency_hz
     }
 
-    fn point(&mut self, t: f64, dt: f64) -> Result<[f64; 2]> {
+    /// The spec after the pending change.
+    fn ahead(&self) -> &GaitSpec {
+        self.pending.as_ref().unwrap_or(&self.spec)
+    }
+
+    fn point(&mut self, t: f64, dt: f64, scale: f64) -> Result<[f64; 2]> {
         if let Some(spec) = &self.pending {
-            // The cycle nearest the next beat boundary (t f an integer) takes the change.
+            // The cycle nearest the next beat boundary ((t − t0) f an integer) takes the change.
             let f = self.spec.frequency_hz;
-            let boundary = ((t - 0.5 * dt) * f).ceil() / f;
+            let boundary = self.t0 + ((t - self.t0 - 0.5 * dt) * f).ceil() / f;
             if boundary < t + 0.5 * dt {
                 let mut next = self
                     .file
@@ -192,18 +259,25 @@ impl BistableGait {
                     .map_err(|e| UserError(e.to_string()))?;
                 next.ramp = 0.0; // the blend below is the ramp
                 let len = self.spec.ramp_s.max(self.period());
-                self.blend = Some((self.drive, t, len));
+                self.blend = Some((self.drive, self.t0, t, len));
                 self.drive = next;
+                // The new path starts its phase here, so a new frequency continues the stroke.
+                self.t0 = t;
                 self.spec = spec.clone();
                 self.pending = None;
                 self.switches.push(t);
             }
         }
-        let p = self.drive.point(t).0;
+        // Stopped and restarted strokes: the swing scaled (the path's shape kept).
+        let scaled = |d: &SpineDrive| SpineDrive {
+            amplitude: d.amplitude * scale,
+            ..*d
+        };
+        let p = scaled(&self.drive).point(t - self.t0).0;
         Ok(match self.blend {
-            Some((old, t0, len)) if t < t0 + len => {
+            Some((old, old_t0, t0, len)) if t < t0 + len => {
                 let s = smooth((t - t0) / len);
-                let q = old.point(t).0;
+                let q = scaled(&old).point(t - old_t0).0;
                 [q[0] + s * (p[0] - q[0]), q[1] + s * (p[1] - q[1])]
             }
             _ => {
@@ -218,6 +292,8 @@ impl BistableGait {
 /// operator's online changes.
 pub struct FishDrive {
     gait: FishGait,
+    /// Stroke scale: 1 swimming, 0 stopped (`set_running`), reached over one beat.
+    scale: Ramp,
     /// The mechanism with unbounded servo angles (the limits clip, they do not refuse).
     mechanism: FiveBar,
     /// `[lo, hi]` of φ₁ and φ₂, rad.
@@ -254,6 +330,12 @@ impl FishDrive {
         };
         Self {
             gait,
+            scale: Ramp {
+                from: 1.0,
+                to: 1.0,
+                t0: 0.0,
+                duration: 0.0,
+            },
             mechanism,
             limits,
             speed: rpm * std::f64::consts::TAU / 60.0,
@@ -274,6 +356,13 @@ impl FishDrive {
             FishGait::Stiffness(Box::new(StiffnessGait {
                 file: f.clone(),
                 stroke,
+                beat: Beat::steady(g.frequency_hz),
+                amplitude: Ramp {
+                    from: stroke.amplitude,
+                    to: stroke.amplitude,
+                    t0: 0.0,
+                    duration: 0.0,
+                },
                 bias: Ramp {
                     from: bias,
                     to: bias,
@@ -299,6 +388,7 @@ impl FishDrive {
                 file: f.clone(),
                 spec: f.gait.clone(),
                 drive,
+                t0: 0.0,
                 blend: None,
                 pending: None,
                 switches: Vec::new(),
@@ -349,7 +439,10 @@ impl FishDrive {
         let FishGait::Bistable(g) = &mut self.gait else {
             return Err(UserError("modes are the bistable fish's".into()).into());
         };
-        let mut spec = g.pending.clone().unwrap_or_else(|| g.spec.clone());
+        if g.ahead().kind == kind {
+            return Ok(());
+        }
+        let mut spec = g.ahead().clone();
         spec.kind = kind;
         // Refuse a path the five-bar does not reach before anything changes.
         g.file.drive(&spec).map_err(|e| UserError(e.to_string()))?;
@@ -362,16 +455,88 @@ impl FishDrive {
     pub fn set_bias(&mut self, t: f64, bias: f64) -> Result<()> {
         match &mut self.gait {
             FishGait::Stiffness(g) => {
-                let beat = 1.0 / g.stroke.frequency;
+                let beat = 1.0 / g.beat.frequency(t);
                 g.bias.set(t, bias, beat);
             }
             FishGait::Bistable(g) => {
-                let mut spec = g.pending.clone().unwrap_or_else(|| g.spec.clone());
+                if (g.ahead().bias_deg - bias.to_degrees()).abs() < 1e-9 {
+                    return Ok(());
+                }
+                let mut spec = g.ahead().clone();
                 spec.bias_deg = bias.to_degrees();
+                g.file.drive(&spec).map_err(|e| UserError(e.to_string()))?;
                 g.pending = Some(spec);
             }
         }
         Ok(())
+    }
+
+    /// Beat frequency `f` (Hz) from `t`: the stiffness fish's stroke moves to it smoothly over
+    /// one beat with its phase carried on; the bistable fish's path changes at the next beat
+    /// boundary and starts its phase there. Refused unless `0 < f ≤ max_hz`.
+    pub fn set_frequency(&mut self, t: f64, f: f64, max_hz: f64) -> Result<()> {
+        if !(f.is_finite() && f > 0.0 && f <= max_hz) {
+            return Err(UserError(format!(
+                "frequency {f} Hz is out of range: 0 < f ≤ {max_hz} Hz (servo.max_frequency_hz)"
+            ))
+            .into());
+        }
+        match &mut self.gait {
+            FishGait::Stiffness(g) => {
+                let beat = 1.0 / g.beat.frequency(t);
+                g.beat.set(t, f, beat);
+            }
+            FishGait::Bistable(g) => {
+                let mut spec = g.ahead().clone();
+                spec.frequency_hz = f;
+                g.file.drive(&spec).map_err(|e| UserError(e.to_string()))?;
+                g.pending = Some(spec);
+            }
+        }
+        Ok(())
+    }
+
+    /// Stroke amplitude `a` (rad) from `t`: the stiffness fish's θ₁ amplitude, reached
+    /// smoothly over one beat; the bistable fish's monostable arc (eq. 5.6), at the next beat
+    /// boundary. Refused for a path the five-bar does not reach.
+    pub fn set_amplitude(&mut self, t: f64, a: f64) -> Result<()> {
+        if !(a.is_finite() && a >= 0.0) {
+            return Err(UserError(format!("amplitude {a} rad must be ≥ 0")).into());
+        }
+        match &mut self.gait {
+            FishGait::Stiffness(g) => {
+                let beat = 1.0 / g.beat.frequency(t);
+                g.amplitude.set(t, a, beat);
+            }
+            FishGait::Bistable(g) => {
+                let mut spec = g.ahead().clone();
+                spec.amplitude_deg = a.to_degrees();
+                let d = g.file.drive(&spec).map_err(|e| UserError(e.to_string()))?;
+                g.file
+                    .check_reach(&d)
+                    .map_err(|e| UserError(e.to_string()))?;
+                g.pending = Some(spec);
+            }
+        }
+        Ok(())
+    }
+
+    /// Swim (`true`) or stop: the stroke's swing ramps to its setting or to zero over one
+    /// beat (the bias is the caller's).
+    pub fn set_running(&mut self, t: f64, on: bool) {
+        let beat = match &self.gait {
+            FishGait::Stiffness(g) => 1.0 / g.beat.frequency(t),
+            FishGait::Bistable(g) => g.period(),
+        };
+        self.scale.set(t, if on { 1.0 } else { 0.0 }, beat);
+    }
+
+    /// The bistable fish's mode once its pending change has landed.
+    fn mode_ahead(&self) -> Option<GaitKind> {
+        match &self.gait {
+            FishGait::Bistable(g) => Some(g.ahead().kind),
+            FishGait::Stiffness(_) => None,
+        }
     }
 
     /// Times (s) at which a mode or bias change of the bistable fish took effect.
@@ -392,14 +557,21 @@ impl FishDrive {
 
     /// The end point the gait asks for at `t` (mechanism frame), m.
     fn point(&mut self, t: f64, dt: f64) -> Result<[f64; 2]> {
+        let scale = self.scale.at(t);
         match &mut self.gait {
             FishGait::Stiffness(g) => {
-                let th = g.stroke.at(t).angle + g.bias.at(t); // eq. (4.9)
+                let stroke = Stroke {
+                    amplitude: scale * g.amplitude.at(t),
+                    frequency: g.beat.frequency(t),
+                    phase0: g.beat.phase(t),
+                    ..g.stroke
+                };
+                let th = stroke.at(0.0).angle + g.bias.at(t); // eq. (4.9), at the carried phase
                 let d0 = g.file.slider().d0(g.slider.at(t));
                 let delta = g.file.mechanism.pivot_offset_m;
                 Ok([delta + d0 * th.cos(), d0 * th.sin()]) // eq. (4.8)
             }
-            FishGait::Bistable(g) => g.point(t, dt),
+            FishGait::Bistable(g) => g.point(t, dt, scale),
         }
     }
 
@@ -442,6 +614,159 @@ impl FishDrive {
             .map(|(a, b)| [a, b])
             .unwrap_or([0.0; 2])
     }
+}
+
+/// Largest amplitude or bias the operator's bounds scan, degrees.
+const SCAN_MAX_DEG: f64 = 90.0;
+
+/// The largest value of `0, 1, 2, … max_deg` degrees (as rad) for which `ok` holds on every
+/// step up to it (0 when even 1° fails).
+fn largest(max_deg: f64, ok: impl Fn(f64) -> bool) -> f64 {
+    let mut best = 0.0;
+    let mut d = 1.0;
+    while d <= max_deg + 1e-9 {
+        if !ok(d.to_radians()) {
+            break;
+        }
+        best = d;
+        d += 1.0;
+    }
+    best.to_radians()
+}
+
+/// The operator's setpoints of a fish and their bounds (docs/runtime.md): frequency up to
+/// `servo.max_frequency_hz`; amplitude up to the largest whose path the five-bar reaches
+/// within the servos' limits (the stiffness fish at zero bias at L_s = min, file and max;
+/// the bistable fish's monostable arc); bias up to ± [`operator::TURN_BIAS_DEG`] (or the
+/// file's |bias|), less where the file's stroke with that bias leaves the workspace.
+pub fn setpoint(robot: &Robot) -> Option<operator::GaitSetpoint> {
+    let turn = |g: &GaitSpec| operator::TURN_BIAS_DEG.max(g.bias_deg.abs());
+    if let Some(f) = robot.get::<FishFile>() {
+        let g = &f.gait;
+        let at = |ls: f64| {
+            let mut c = f.clone();
+            c.spring.free_length_m = ls;
+            c
+        };
+        let s = &f.spring;
+        let files = [at(s.min_free_length_m), f.clone(), at(s.max_free_length_m)];
+        let reach = |a: f64, b: f64| {
+            let spec = GaitSpec {
+                amplitude_deg: a.to_degrees(),
+                bias_deg: b.to_degrees(),
+                ..g.clone()
+            };
+            files.iter().all(|c| c.check_reach(&spec).is_ok())
+        };
+        let amplitude_max = largest(SCAN_MAX_DEG, |a| reach(a, 0.0));
+        let a = g.amplitude_deg.to_radians();
+        let bias_max = largest(turn(g), |b| reach(a, b) && reach(a, -b));
+        return Some(
+            operator::GaitSetpoint::for_fish(g, f.servo.max_frequency_hz, amplitude_max, bias_max)
+                .with_free_length(operator::FreeLength {
+                    value_m: s.free_length_m,
+                    min_m: s.min_free_length_m,
+                    max_m: s.max_free_length_m,
+                }),
+        );
+    }
+    let f = robot.get::<BistableFile>()?;
+    let g = &f.gait;
+    let reach = |spec: GaitSpec| {
+        f.drive(&spec)
+            .map(|d| f.check_reach(&d).is_ok())
+            .unwrap_or(false)
+    };
+    let amplitude_max = largest(SCAN_MAX_DEG, |a| {
+        reach(GaitSpec {
+            kind: GaitKind::Monostable,
+            amplitude_deg: a.to_degrees(),
+            bias_deg: 0.0,
+            ..g.clone()
+        })
+    });
+    let bias_max = largest(turn(g), |b| {
+        [GaitKind::Monostable, GaitKind::Bistable]
+            .into_iter()
+            .all(|kind| {
+                [b, -b].into_iter().all(|b| {
+                    reach(GaitSpec {
+                        kind,
+                        bias_deg: b.to_degrees(),
+                        ..g.clone()
+                    })
+                })
+            })
+    });
+    let mode = if g.kind == GaitKind::Monostable {
+        operator::Mode::Monostable
+    } else {
+        operator::Mode::Bistable
+    };
+    Some(
+        operator::GaitSetpoint::for_fish(g, f.servo.max_frequency_hz, amplitude_max, bias_max)
+            .with_mode(mode),
+    )
+}
+
+/// The operator steers the fish's drive: each applied action becomes a [`FishDrive`] call.
+struct OperatorSteer<'a> {
+    drive: &'a mut FishDrive,
+    max_hz: f64,
+}
+
+impl operator::Steer for OperatorSteer<'_> {
+    fn take(
+        &mut self,
+        t: f64,
+        a: Action,
+        e: &operator::Effect,
+        sp: &operator::GaitSetpoint,
+    ) -> Result<(), Refusal> {
+        let refused = |e: anyhow::Error| Refusal::Refused(e.to_string());
+        let d = &mut *self.drive;
+        match a {
+            Action::Forward | Action::Stop => {
+                d.set_bias(t, if sp.running { sp.bias } else { 0.0 })
+                    .map_err(refused)?;
+                d.set_running(t, sp.running);
+                Ok(())
+            }
+            // Stopped: the bias is kept for the restart.
+            Action::TurnLeft | Action::TurnRight | Action::Straight if !sp.running => Ok(()),
+            Action::TurnLeft | Action::TurnRight | Action::Straight => {
+                d.set_bias(t, sp.bias).map_err(refused)
+            }
+            Action::FrequencyUp | Action::FrequencyDown => d
+                .set_frequency(t, sp.frequency, self.max_hz)
+                .map_err(refused),
+            Action::AmplitudeUp | Action::AmplitudeDown => {
+                if d.mode_ahead() == Some(GaitKind::Bistable) {
+                    return Err(Refusal::NotApplicable(
+                        "the bistable stroke swings past the spine's snap angle (gait.delta_l_m); the amplitude is the monostable arc's".into(),
+                    ));
+                }
+                d.set_amplitude(t, sp.amplitude).map_err(refused)
+            }
+            Action::StiffnessUp | Action::StiffnessDown => match e.fish {
+                Some(FishChange::FreeLength(ls)) => d.set_slider(t, ls).map_err(refused),
+                _ => Ok(()),
+            },
+            Action::ToggleMode => match e.fish {
+                Some(FishChange::Mode(m)) => d
+                    .set_mode(match m {
+                        operator::Mode::Monostable => GaitKind::Monostable,
+                        operator::Mode::Bistable => GaitKind::Bistable,
+                    })
+                    .map_err(refused),
+                _ => Ok(()),
+            },
+            Action::Quit => Ok(()),
+        }
+    }
+
+    /// Nothing to undo: every drive call refuses before it changes anything.
+    fn restore(&mut self, _t: f64, _sp: &operator::GaitSetpoint) {}
 }
 
 /// Where the twin's servo goals go after the forward kinematics.
@@ -849,6 +1174,18 @@ pub fn run(a: &Args, robot: &Robot, mut drive: FishDrive) -> Result<()> {
         }
         None => None,
     };
+    let target = format!("{:?}", a.target).to_lowercase();
+    let sp = setpoint(robot).context("a five-bar fish")?;
+    let max_hz = sp.bounds.frequency.1;
+    let mut op = operator::Session::for_fish(
+        &a.operator,
+        robot.name(),
+        &target,
+        a.duration_s,
+        a.rate_hz,
+        sp,
+        a.out.as_deref(),
+    )?;
     let dt = 1.0 / a.rate_hz;
     let cycles = (a.duration_s * a.rate_hz).round() as usize;
     let mut fb = vec![ServoFeedback::default(); n];
@@ -885,6 +1222,19 @@ pub fn run(a: &Args, robot: &Robot, mut drive: FishDrive) -> Result<()> {
                 refused.push(format!("t = {t:.3} s: {e}"));
             }
             next_request += 1;
+        }
+        // Operator actions (console, script) steer the drive before its goals.
+        let steer = &mut OperatorSteer {
+            drive: &mut drive,
+            max_hz,
+        };
+        match op.poll_with(t, steer) {
+            Ok(p) if p.quit => break,
+            Ok(_) => {}
+            Err(e) => {
+                result = Err(e);
+                break;
+            }
         }
         let reachable = drive.goals(c, t, dt, &last, &mut goals, &mut clipped_now)?;
         if !reachable {
@@ -950,6 +1300,14 @@ pub fn run(a: &Args, robot: &Robot, mut drive: FishDrive) -> Result<()> {
         if missed {
             misses += 1;
         }
+        let stats = operator::LoopStats {
+            cycles: c + 1,
+            misses,
+            clipped,
+            watchdog_trips: trips,
+            jitter_ms: late * 1e3,
+        };
+        op.publish(t + dt, stats, &fb, head.as_ref().map(|h| h.pose));
         if let Some(tl) = &mut tel {
             tl.row(t, &goals, &clipped_now, &fb, late, work, missed)?;
             if let (Some(p), Some(h)) = (&mut tl.pose, &head) {
@@ -992,6 +1350,8 @@ pub fn run(a: &Args, robot: &Robot, mut drive: FishDrive) -> Result<()> {
         FishLink::Bus(b) => b.set_torque(false).map_err(Into::into),
         FishLink::Twin(_) => Ok(()),
     };
+    let operator_actions = op.actions();
+    let closed = op.finish();
     if let Some(tl) = &mut tel {
         tl.flush_now()?;
     }
@@ -1000,6 +1360,7 @@ pub fn run(a: &Args, robot: &Robot, mut drive: FishDrive) -> Result<()> {
     }
     result?;
     stopped?;
+    closed?;
     let wall = start.elapsed().as_secs_f64();
     let p50 = percentile(&mut jitter.clone(), 0.5);
     let p99 = percentile(&mut jitter.clone(), 0.99);
@@ -1015,7 +1376,7 @@ pub fn run(a: &Args, robot: &Robot, mut drive: FishDrive) -> Result<()> {
     };
     let out = serde_json::json!({
         "robot": robot.name(),
-        "target": format!("{:?}", a.target).to_lowercase(),
+        "target": target,
         "rate_hz": a.rate_hz,
         "duration_s": a.duration_s,
         "wall_time_s": wall,
@@ -1024,6 +1385,7 @@ pub fn run(a: &Args, robot: &Robot, mut drive: FishDrive) -> Result<()> {
         "commands_unreachable": unreachable,
         "deadline_misses": misses,
         "watchdog_trips": trips,
+        "operator_actions": operator_actions,
         "loop_jitter_p50_ms": p50,
         "loop_jitter_p99_ms": p99,
         "loop_jitter_max_ms": max,
@@ -1051,4 +1413,75 @@ pub fn run(a: &Args, robot: &Robot, mut drive: FishDrive) -> Result<()> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fish(name: &str) -> Robot {
+        let p = format!("{}/../../robots/{name}", env!("CARGO_MANIFEST_DIR"));
+        caudal_robots::load_robot(std::path::Path::new(&p)).expect("loads")
+    }
+
+    #[test]
+    fn a_frequency_ramp_carries_the_phase_on() {
+        let mut b = Beat::steady(2.0);
+        let t = 0.37;
+        let before = b.phase(t);
+        b.set(t, 3.0, 0.5);
+        assert!((b.phase(t) - before).abs() < 1e-12);
+        // Mean of the ramp's frequency over its length, then the new one.
+        let end = before + 0.5 * 2.5;
+        assert!((b.phase(t + 0.5) - end).abs() < 1e-12);
+        assert!((b.phase(t + 1.5) - (end + 3.0)).abs() < 1e-12);
+        // Its rate is the frequency (a finite difference).
+        for s in [0.1, 0.3, 0.45] {
+            let h = 1e-6;
+            let d = (b.phase(t + s + h) - b.phase(t + s - h)) / (2.0 * h);
+            assert!((d - b.frequency(t + s)).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn the_stiffness_fishs_stroke_stays_continuous_through_changes_and_stops() {
+        let robot = fish("stiffness-fish.toml");
+        let mut d = FishDrive::of(&robot).expect("a fish").expect("builds");
+        let dt = 0.001;
+        let mut prev = d.point(0.0, dt).expect("point");
+        let mut biggest = 0.0_f64;
+        for k in 1..4000 {
+            let t = k as f64 * dt;
+            if k == 700 {
+                d.set_frequency(t, 3.0, 4.0).expect("in range");
+                d.set_amplitude(t, 0.6).expect("reachable");
+            }
+            if k == 2000 {
+                d.set_running(t, false);
+            }
+            let p = d.point(t, dt).expect("point");
+            biggest = biggest.max((p[0] - prev[0]).hypot(p[1] - prev[1]));
+            prev = p;
+        }
+        // The tip moves under 2 mm per ms: no jump (a phase jump would be centimetres).
+        assert!(biggest < 2e-3, "{biggest} m in one step");
+        // Stopped: the stroke has ramped to the middle of the arc.
+        let end = d.point(4.0, dt).expect("point");
+        assert!(end[1].abs() < 1e-9, "{end:?}");
+        assert!(d.set_frequency(4.0, 5.0, 4.0).is_err());
+    }
+
+    #[test]
+    fn the_fishs_operator_bounds_come_from_their_files() {
+        let s = setpoint(&fish("stiffness-fish.toml")).expect("a fish");
+        let l = s.free_length.expect("a slider");
+        assert_eq!((l.min_m, l.max_m), (0.005, 0.045));
+        assert_eq!(s.bounds.frequency.1, 4.0);
+        assert!(s.bounds.amplitude_max >= s.amplitude && s.bounds.bias_max > 0.0);
+        assert!(s.mode.is_none());
+        let b = setpoint(&fish("bistable-fish.toml")).expect("a fish");
+        assert_eq!(b.mode, Some(operator::Mode::Bistable));
+        assert!(b.free_length.is_none());
+        assert!(b.bounds.bias_max <= operator::TURN_BIAS_DEG.to_radians() + 1e-12);
+    }
 }

@@ -301,3 +301,41 @@ fn the_console_in_tmux_shows_the_gait_and_a_key_changes_the_frequency() {
         .collect();
     assert_eq!(actions, vec!["frequency-up", "quit"], "{log}");
 }
+
+#[test]
+fn the_tadpole_logs_stiffness_and_mode_as_not_applicable() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("run");
+    let script = dir.path().join("actions.txt");
+    std::fs::write(
+        &script,
+        "0.2 stiffness-up\n0.3 toggle-mode\n0.4 stiffness-down\n0.5 frequency-up\n",
+    )
+    .expect("writes");
+    let o = caudal()
+        .args(["run", "robots/tadpole-n3.toml", "--duration-s", "1"])
+        .arg("--script")
+        .arg(&script)
+        .args(["--json", "--out"])
+        .arg(&out)
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert_eq!(j["operator_actions"], 4, "{j}");
+    let (head, rows) = csv(&out.join("operator.csv"));
+    let k = |n: &str| head.iter().position(|h| h == n).expect(n);
+    let outcomes: Vec<&str> = rows.iter().map(|r| r[k("outcome")].as_str()).collect();
+    assert_eq!(
+        outcomes,
+        [
+            "not_applicable",
+            "not_applicable",
+            "not_applicable",
+            "applied"
+        ]
+    );
+    for r in &rows {
+        assert!(r[k("free_length_mm")].is_empty() && r[k("mode")].is_empty());
+    }
+}

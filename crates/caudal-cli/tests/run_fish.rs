@@ -329,3 +329,172 @@ fn the_sensors_table_sets_the_imu_rate_and_refuses_unknown_keys() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("imu_hz"));
 }
+
+/// `operator.csv` as its header and text rows (the note, quoted, is the last cell).
+fn operator_log(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(path).expect("reads");
+    let mut lines = text.lines();
+    let head = lines
+        .next()
+        .expect("header")
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    let rows = lines
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
+    (head, rows)
+}
+
+#[test]
+fn a_script_stiffens_the_stiffness_fish_and_its_stroke_never_jumps() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("stiffer");
+    let script = dir.path().join("actions.txt");
+    std::fs::write(
+        &script,
+        "0.5 stiffness-up\n0.5 stiffness-up\n0.5 stiffness-up\n0.5 stiffness-up\n\
+         1.5 frequency-up\n1.5 frequency-up\n1.5 amplitude-up\n1.5 toggle-mode\n",
+    )
+    .expect("writes");
+    let j = json(
+        &caudal()
+            .args(["run", "robots/stiffness-fish.toml", "--duration-s", "4"])
+            .arg("--script")
+            .arg(&script)
+            .args(["--json", "--out"])
+            .arg(&out)
+            .output()
+            .expect("runs"),
+    );
+    assert_eq!(j["operator_actions"], 8, "{j}");
+    // A jump of the stroke would need more than the servos' speed: nothing is clipped.
+    assert_eq!(j["commands_clipped"], 0, "{j}");
+
+    let (head, ops) = operator_log(&out.join("operator.csv"));
+    let (outcome, ls_mm) = (col(&head, "outcome"), col(&head, "free_length_mm"));
+    assert_eq!(ops.len(), 8);
+    let mut prev = f64::INFINITY;
+    for r in &ops[..4] {
+        assert_eq!(r[outcome], "applied", "{r:?}");
+        let v: f64 = r[ls_mm].parse().expect("L_s");
+        assert!(v < prev, "stiffer is a shorter L_s: {v} mm after {prev} mm");
+        prev = v;
+    }
+    assert_eq!(ops[4][outcome], "applied");
+    assert_eq!(ops[6][outcome], "applied");
+    assert_eq!(ops[7][outcome], "not_applicable", "no spine on this fish");
+    let target = prev * 1e-3;
+
+    let (head, rows) = csv(&out.join("mechanism.csv"));
+    let (t, ls, ks) = (
+        col(&head, "t_s"),
+        col(&head, "slider_m"),
+        col(&head, "twin_spring_n_m_rad"),
+    );
+    let (x, y) = (col(&head, "end_x_m"), col(&head, "end_y_m"));
+    let first = &rows[0];
+    let last = rows.last().expect("rows");
+    assert!(target < first[ls], "the script asked for a shorter L_s");
+    // The slider only ever shortens, and arrives where the script sent it.
+    for w in rows.windows(2) {
+        assert!(
+            w[1][ls] <= w[0][ls] + 1e-12,
+            "slider lengthens at {}",
+            w[1][t]
+        );
+    }
+    assert!((last[ls] - target).abs() < 1e-9, "{} m", last[ls]);
+    assert!(last[ks] > first[ks], "a shorter spring is stiffer");
+
+    // The end point moves no more per cycle after the changes than the faster, larger
+    // stroke on the longer radius explains (a phase jump would be many times that).
+    let step = |r: &[Vec<f64>]| {
+        r.windows(2)
+            .map(|w| (w[1][x] - w[0][x]).hypot(w[1][y] - w[0][y]))
+            .fold(0.0, f64::max)
+    };
+    let split = rows.iter().position(|r| r[t] >= 1.5).expect("1.5 s");
+    let before = step(&rows[..split]);
+    let after = step(&rows[split - 1..]);
+    assert!(after <= 1.6 * before, "steps {before} m then {after} m");
+    // The stroke beats at the new frequency: end_y crosses zero every half period.
+    let f = ops[5][col(&head_of(&out), "frequency_hz")]
+        .parse::<f64>()
+        .expect("f");
+    let ts: Vec<f64> = rows.iter().map(|r| r[t]).collect();
+    let ys: Vec<f64> = rows.iter().map(|r| r[y]).collect();
+    let mut cross = Vec::new();
+    for k in 1..ts.len() {
+        if ts[k] >= 2.5 && ys[k - 1].signum() != ys[k].signum() && ys[k] != 0.0 {
+            cross.push(ts[k - 1] + (ts[k] - ts[k - 1]) * ys[k - 1] / (ys[k - 1] - ys[k]));
+        }
+    }
+    assert!(cross.len() >= 4, "{cross:?}");
+    let half = (cross[cross.len() - 1] - cross[0]) / (cross.len() - 1) as f64;
+    assert!(
+        (half * 2.0 * f - 1.0).abs() < 0.03,
+        "half period {half} s at {f} Hz"
+    );
+}
+
+/// The header of a run's `operator.csv`.
+fn head_of(out: &Path) -> Vec<String> {
+    operator_log(&out.join("operator.csv")).0
+}
+
+#[test]
+fn a_script_toggles_the_bistable_fish_on_a_beat_boundary() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("toggle");
+    let script = dir.path().join("actions.txt");
+    let asked = 1.23;
+    std::fs::write(
+        &script,
+        format!("0.2 amplitude-up\n{asked} toggle-mode\n2.9 stiffness-up\n"),
+    )
+    .expect("writes");
+    let j = json(
+        &caudal()
+            .args(["run", "robots/bistable-fish.toml", "--duration-s", "3"])
+            .arg("--script")
+            .arg(&script)
+            .args(["--json", "--out"])
+            .arg(&out)
+            .output()
+            .expect("runs"),
+    );
+    assert_eq!(j["operator_actions"], 3, "{j}");
+    assert_eq!(j["mode"], "monostable", "{j}");
+    let switches = j["switch_times_s"].as_array().expect("list");
+    assert_eq!(switches.len(), 1, "only the toggle changes the path: {j}");
+    let ts = switches[0].as_f64().expect("time");
+    let f = 2.0; // gait.frequency_hz of robots/bistable-fish.toml
+    assert!(ts >= asked - 1e-9 && ts - asked <= 1.0 / f + 0.01, "{ts}");
+    let beats = ts * f;
+    assert!(
+        (beats - beats.round()).abs() <= 0.01 * f,
+        "{ts} s off a beat"
+    );
+
+    let (head, ops) = operator_log(&out.join("operator.csv"));
+    let (outcome, mode) = (col(&head, "outcome"), col(&head, "mode"));
+    // The bistable stroke's swing is the snap angle's: amplitude is not the operator's there.
+    assert_eq!(ops[0][outcome], "not_applicable", "{:?}", ops[0]);
+    assert_eq!(ops[0][mode], "bistable");
+    assert_eq!(ops[1][outcome], "applied");
+    assert_eq!(ops[1][mode], "monostable");
+    assert_eq!(ops[2][outcome], "not_applicable", "no slider on this fish");
+
+    let text = std::fs::read_to_string(out.join("mechanism.csv")).expect("reads");
+    for l in text.lines().skip(1) {
+        let cells: Vec<&str> = l.split(',').collect();
+        let t: f64 = cells[0].parse().expect("time");
+        let want = if t + 1e-9 < ts {
+            "bistable"
+        } else {
+            "monostable"
+        };
+        assert_eq!(*cells.last().expect("mode"), want, "t = {t}");
+    }
+}
