@@ -18,6 +18,13 @@
 //!   path into the new one over one ramp (`gait.ramp_s`, at least one beat), so the spine is
 //!   never snapped mid-stroke.
 //!
+//! The operator (`--console`, `--script`) steers the same drive ([`setpoint`] gives the
+//! bounds): stiffness moves the slider, the mode toggle and turns go to the calls above, and
+//! frequency and amplitude changes are smooth and phase-continuous (the stiffness fish's
+//! frequency follows a smoothstep whose integral is the phase; the bistable fish's new path
+//! starts its phase on the beat boundary); stop and forward ramp the stroke's swing to zero
+//! and back over one beat.
+//!
 //! The twin ([`FishTwin`]) is the fish's engine model with its prescribed drive (the plate's
 //! angle θ₁, or the spine end E on its pin) replaced by a gait that follows the loop's servo
 //! goals ([`ServoGoals`]: each servo a critically damped second-order position loop, then the
