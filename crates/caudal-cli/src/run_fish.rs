@@ -1479,6 +1479,36 @@ mod tests {
     }
 
     #[test]
+    fn what_the_drive_cannot_take_is_refused_or_not_applicable() {
+        use operator::Steer;
+        let robot = fish("stiffness-fish.toml");
+        let mut drive = FishDrive::of(&robot).expect("a fish").expect("builds");
+        let mut sp = setpoint(&robot).expect("a fish");
+        let e = sp.apply(Action::FrequencyUp);
+        // Past the servos' frequency (what the bounds keep the operator from).
+        sp.frequency = 5.0;
+        let mut steer = OperatorSteer {
+            drive: &mut drive,
+            max_hz: 4.0,
+        };
+        let r = steer.take(0.0, Action::FrequencyUp, &e, &sp);
+        assert!(
+            matches!(&r, Err(Refusal::Refused(why)) if why.contains("max_frequency_hz")),
+            "{r:?}"
+        );
+        let robot = fish("bistable-fish.toml");
+        let mut drive = FishDrive::of(&robot).expect("a fish").expect("builds");
+        let mut sp = setpoint(&robot).expect("a fish");
+        let e = sp.apply(Action::AmplitudeUp);
+        let mut steer = OperatorSteer {
+            drive: &mut drive,
+            max_hz: 4.0,
+        };
+        let r = steer.take(0.0, Action::AmplitudeUp, &e, &sp);
+        assert!(matches!(r, Err(Refusal::NotApplicable(_))), "{r:?}");
+    }
+
+    #[test]
     fn the_fishs_operator_bounds_come_from_their_files() {
         let s = setpoint(&fish("stiffness-fish.toml")).expect("a fish");
         let l = s.free_length.expect("a slider");
