@@ -55,6 +55,10 @@ pub struct Args {
     /// Baud rate of the servo bus.
     #[arg(long, default_value_t = 1_000_000)]
     pub(crate) baud: u32,
+    /// How long a servo may take to answer before the bus run stops, ms (a real bus answers
+    /// within one; a loaded machine running a virtual bus may need more).
+    #[arg(long, default_value_t = 20)]
+    pub(crate) bus_timeout_ms: u64,
     /// The on-board agent's ADDR:PORT (`--robot udp`), as `caudal agent` prints it.
     #[arg(long)]
     pub(crate) agent: Option<String>,
@@ -84,6 +88,20 @@ pub struct Args {
     /// The fish's online changes (slider, mode, bias).
     #[command(flatten)]
     pub(crate) fish: crate::run_fish::FishArgs,
+}
+
+impl Args {
+    /// The servo bus's reply timeout, `--bus-timeout-ms` checked.
+    pub(crate) fn bus_timeout(&self) -> Result<Duration> {
+        if !(1..=5000).contains(&self.bus_timeout_ms) {
+            return Err(UserError(format!(
+                "--bus-timeout-ms = {} is out of range: 1 … 5000",
+                self.bus_timeout_ms
+            ))
+            .into());
+        }
+        Ok(Duration::from_millis(self.bus_timeout_ms))
+    }
 }
 
 /// Options of `caudal virtual-bus`.
@@ -382,6 +400,106 @@ pub(crate) fn write_run_toml(
     Ok(())
 }
 
+/// The loop's clock, shared by the chain and the fish loops: absolute deadlines, how late each
+/// cycle woke (jitter) and how long its work took.
+pub(crate) struct Pacer {
+    start: Instant,
+    dt: f64,
+    woke: Instant,
+    jitter_ms: Vec<f64>,
+    work_s: Vec<f64>,
+    misses: usize,
+}
+
+/// What [`Pacer::summary`] reports.
+pub(crate) struct PaceSummary {
+    pub wall_s: f64,
+    pub p50_ms: f64,
+    pub p99_ms: f64,
+    pub max_ms: f64,
+    /// Simulated seconds per second of the loop's work.
+    pub realtime_factor: f64,
+    /// The period over the 99th percentile of one cycle's work.
+    pub margin_p99: f64,
+}
+
+impl Pacer {
+    /// A clock of period `dt` starting now, with room for `cycles` cycles.
+    pub(crate) fn new(dt: f64, cycles: usize) -> Self {
+        let start = Instant::now();
+        Self {
+            start,
+            dt,
+            woke: start,
+            jitter_ms: Vec::with_capacity(cycles),
+            work_s: Vec::with_capacity(cycles),
+            misses: 0,
+        }
+    }
+
+    /// When the clock started.
+    pub(crate) fn start(&self) -> Instant {
+        self.start
+    }
+
+    /// Sleep to cycle `c`'s deadline; its time and how late it woke, s.
+    pub(crate) fn wait(&mut self, c: usize) -> (f64, f64) {
+        let deadline = self.start + Duration::from_secs_f64(c as f64 * self.dt);
+        let now = Instant::now();
+        if now < deadline {
+            std::thread::sleep(deadline - now);
+        }
+        self.woke = Instant::now();
+        let late = self.woke.saturating_duration_since(deadline).as_secs_f64();
+        self.jitter_ms.push(late * 1e3);
+        (c as f64 * self.dt, late)
+    }
+
+    /// When the current cycle woke.
+    pub(crate) fn woke(&self) -> Instant {
+        self.woke
+    }
+
+    /// End cycle `c`: its work, s, and whether it ran past the next deadline (counted).
+    pub(crate) fn done(&mut self, c: usize) -> (f64, bool) {
+        let work = self.woke.elapsed().as_secs_f64();
+        self.work_s.push(work);
+        let missed =
+            Instant::now() > self.start + Duration::from_secs_f64((c + 1) as f64 * self.dt);
+        if missed {
+            self.misses += 1;
+        }
+        (work, missed)
+    }
+
+    /// Cycles that ran past their next deadline so far.
+    pub(crate) fn misses(&self) -> usize {
+        self.misses
+    }
+
+    /// Wall time and the statistics of the cycles so far (`sent` of them sent goals).
+    pub(crate) fn summary(&self, sent: usize) -> PaceSummary {
+        let busy: f64 = self.work_s.iter().sum();
+        let work_p99 = percentile(&mut self.work_s.clone(), 0.99);
+        PaceSummary {
+            wall_s: self.start.elapsed().as_secs_f64(),
+            p50_ms: percentile(&mut self.jitter_ms.clone(), 0.5),
+            p99_ms: percentile(&mut self.jitter_ms.clone(), 0.99),
+            max_ms: self.jitter_ms.iter().copied().fold(0.0, f64::max),
+            realtime_factor: if busy > 0.0 {
+                sent as f64 * self.dt / busy
+            } else {
+                f64::INFINITY
+            },
+            margin_p99: if work_p99 > 0.0 {
+                self.dt / work_p99
+            } else {
+                f64::INFINITY
+            },
+        }
+    }
+}
+
 /// Percentile `p` (0–1) of `v` (sorted in place).
 pub(crate) fn percentile(v: &mut [f64], p: f64) -> f64 {
     if v.is_empty() {
@@ -453,7 +571,7 @@ pub fn run(a: Args) -> Result<()> {
             let port = a.port.clone().ok_or_else(|| {
                 UserError("--robot dynamixel needs --port (the servo bus's serial port)".into())
             })?;
-            let bus = DynamixelBus::open(&port, a.baud, ids.clone(), Duration::from_millis(20))
+            let bus = DynamixelBus::open(&port, a.baud, ids.clone(), a.bus_timeout()?)
                 .with_context(|| format!("opening the servo bus on {port}"))?;
             Link::Bus(Box::new(bus))
         }
@@ -493,25 +611,16 @@ pub fn run(a: Args) -> Result<()> {
     let mut clipped_now = vec![false; n];
     let mut goals = vec![0.0; n];
     let mut last = vec![0.0; n];
-    let (mut sent, mut clipped, mut misses, mut trips) = (0usize, 0usize, 0usize, 0usize);
-    let mut jitter = Vec::with_capacity(cycles);
-    let mut work_s = Vec::with_capacity(cycles);
+    let (mut sent, mut clipped, mut trips) = (0usize, 0usize, 0usize);
     let mut k1 = vec![0.0; gs.len()];
     let (mut k2, mut k3, mut k4, mut tmp) =
         (k1.clone(), k1.clone(), k1.clone(), vec![0.0; gs.len()]);
-    let start = Instant::now();
-    let mut last_sent = start;
+    let mut pace = Pacer::new(dt, cycles);
+    let mut last_sent = pace.start();
     let mut result = Ok(());
     for c in 0..cycles {
-        let deadline = start + Duration::from_secs_f64(c as f64 * dt);
-        let now = Instant::now();
-        if now < deadline {
-            std::thread::sleep(deadline - now);
-        }
-        let woke = Instant::now();
-        let late = woke.saturating_duration_since(deadline).as_secs_f64();
-        jitter.push(late * 1e3);
-        let t = c as f64 * dt;
+        let (t, late) = pace.wait(c);
+        let woke = pace.woke();
         // Operator actions (console, script) steer the gait before its goals.
         match op.poll(t, gait.as_mut()) {
             Ok(p) if p.quit => break,
@@ -586,12 +695,8 @@ pub fn run(a: Args) -> Result<()> {
                 gs[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
             }
         }
-        let work = woke.elapsed().as_secs_f64();
-        work_s.push(work);
-        let missed = Instant::now() > start + Duration::from_secs_f64((c + 1) as f64 * dt);
-        if missed {
-            misses += 1;
-        }
+        let (work, missed) = pace.done(c);
+        let misses = pace.misses();
         let stats = crate::operator::LoopStats {
             cycles: c + 1,
             misses,
@@ -622,12 +727,14 @@ pub fn run(a: Args) -> Result<()> {
     result?;
     stopped?;
     closed?;
-    let wall = start.elapsed().as_secs_f64();
-    let p50 = percentile(&mut jitter.clone(), 0.5);
-    let p99 = percentile(&mut jitter.clone(), 0.99);
-    let max = jitter.iter().copied().fold(0.0, f64::max);
-    let busy: f64 = work_s.iter().sum();
-    let work_p99 = percentile(&mut work_s.clone(), 0.99);
+    let pace_sum = pace.summary(sent);
+    let misses = pace.misses();
+    let (wall, p50, p99, max) = (
+        pace_sum.wall_s,
+        pace_sum.p50_ms,
+        pace_sum.p99_ms,
+        pace_sum.max_ms,
+    );
     let out = serde_json::json!({
         "robot": robot.name(),
         "target": target,
@@ -643,8 +750,8 @@ pub fn run(a: Args) -> Result<()> {
         "loop_jitter_p99_ms": p99,
         "loop_jitter_max_ms": max,
         // Simulated seconds per second of the loop's work, and the period over the p99 work.
-        "realtime_factor": if busy > 0.0 { sent as f64 * dt / busy } else { f64::INFINITY },
-        "twin_margin_p99": if work_p99 > 0.0 { dt / work_p99 } else { f64::INFINITY },
+        "realtime_factor": pace_sum.realtime_factor,
+        "twin_margin_p99": pace_sum.margin_p99,
         "out": a.out.as_ref().map(|p| p.display().to_string()),
     });
     if a.json {

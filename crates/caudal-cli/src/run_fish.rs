@@ -34,7 +34,7 @@
 //! moved [`SLIDER_REBUILD_M`] or reached its target.
 
 use crate::operator::{self, Action, FishChange, Refusal};
-use crate::run::{percentile, write_run_toml, Args, RobotArg, Telemetry};
+use crate::run::{write_run_toml, Args, Pacer, RobotArg, Telemetry};
 use crate::run_sensors::{imu_row, Head, TwinSensors};
 use crate::UserError;
 use anyhow::{Context, Result};
@@ -44,7 +44,7 @@ use caudal_robots::{BistableFile, BuildOptions, FishFile, GaitKind, GaitSpec, Ro
 use caudal_runtime::bus::{ServoBus, ServoFeedback};
 use caudal_runtime::dynamixel::DynamixelBus;
 use std::io::Write;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 /// Speed of the stiffness fish's slider, m/s (assumed: Fig. 4.21 moves it between strokes).
 pub const SLIDER_SPEED_M_S: f64 = 0.02;
@@ -1138,7 +1138,7 @@ pub fn run(a: &Args, robot: &Robot, mut drive: FishDrive) -> Result<()> {
             let port = a.port.clone().ok_or_else(|| {
                 UserError("--robot dynamixel needs --port (the servo bus's serial port)".into())
             })?;
-            let bus = DynamixelBus::open(&port, a.baud, vec![1, 2], Duration::from_millis(20))
+            let bus = DynamixelBus::open(&port, a.baud, vec![1, 2], a.bus_timeout()?)
                 .with_context(|| format!("opening the servo bus on {port}"))?;
             let mut bus: Box<dyn ServoBus> = Box::new(bus);
             bus.set_torque(true)?;
@@ -1199,25 +1199,15 @@ pub fn run(a: &Args, robot: &Robot, mut drive: FishDrive) -> Result<()> {
     let mut clipped_now = vec![false; n];
     let mut goals = vec![0.0; n];
     let mut last = drive.start().to_vec();
-    let (mut sent, mut clipped, mut unreachable, mut misses, mut trips) =
-        (0usize, 0usize, 0usize, 0usize, 0usize);
+    let (mut sent, mut clipped, mut unreachable, mut trips) = (0usize, 0usize, 0usize, 0usize);
     let mut refused = Vec::new();
     let mut next_request = 0;
-    let mut jitter = Vec::with_capacity(cycles);
-    let mut work_s = Vec::with_capacity(cycles);
-    let start = Instant::now();
-    let mut last_sent = start;
+    let mut pace = Pacer::new(dt, cycles);
+    let mut last_sent = pace.start();
     let mut result = Ok(());
     for c in 0..cycles {
-        let deadline = start + Duration::from_secs_f64(c as f64 * dt);
-        let now = Instant::now();
-        if now < deadline {
-            std::thread::sleep(deadline - now);
-        }
-        let woke = Instant::now();
-        let late = woke.saturating_duration_since(deadline).as_secs_f64();
-        jitter.push(late * 1e3);
-        let t = c as f64 * dt;
+        let (t, late) = pace.wait(c);
+        let woke = pace.woke();
         // The operator's requests due by this cycle (refusals are reported, not fatal).
         while next_request < requests.len() && requests[next_request].0 <= t + 1e-9 {
             let r = match &requests[next_request].1 {
@@ -1301,12 +1291,8 @@ pub fn run(a: &Args, robot: &Robot, mut drive: FishDrive) -> Result<()> {
         } else {
             None
         };
-        let work = woke.elapsed().as_secs_f64();
-        work_s.push(work);
-        let missed = Instant::now() > start + Duration::from_secs_f64((c + 1) as f64 * dt);
-        if missed {
-            misses += 1;
-        }
+        let (work, missed) = pace.done(c);
+        let misses = pace.misses();
         let stats = operator::LoopStats {
             cycles: c + 1,
             misses,
@@ -1368,12 +1354,14 @@ pub fn run(a: &Args, robot: &Robot, mut drive: FishDrive) -> Result<()> {
     result?;
     stopped?;
     closed?;
-    let wall = start.elapsed().as_secs_f64();
-    let p50 = percentile(&mut jitter.clone(), 0.5);
-    let p99 = percentile(&mut jitter.clone(), 0.99);
-    let max = jitter.iter().copied().fold(0.0, f64::max);
-    let busy: f64 = work_s.iter().sum();
-    let work_p99 = percentile(&mut work_s.clone(), 0.99);
+    let pace_sum = pace.summary(sent);
+    let misses = pace.misses();
+    let (wall, p50, p99, max) = (
+        pace_sum.wall_s,
+        pace_sum.p50_ms,
+        pace_sum.p99_ms,
+        pace_sum.max_ms,
+    );
     let (twin_slider, twin_spring, rebuilds) = match &link {
         FishLink::Twin(tw) => {
             let s = tw.slider();
@@ -1396,8 +1384,8 @@ pub fn run(a: &Args, robot: &Robot, mut drive: FishDrive) -> Result<()> {
         "loop_jitter_p50_ms": p50,
         "loop_jitter_p99_ms": p99,
         "loop_jitter_max_ms": max,
-        "realtime_factor": if busy > 0.0 { sent as f64 * dt / busy } else { f64::INFINITY },
-        "twin_margin_p99": if work_p99 > 0.0 { dt / work_p99 } else { f64::INFINITY },
+        "realtime_factor": pace_sum.realtime_factor,
+        "twin_margin_p99": pace_sum.margin_p99,
         "servo_limits_deg": drive.limits.iter().map(|l| [l[0].to_degrees(), l[1].to_degrees()]).collect::<Vec<_>>(),
         "slider_m": drive.slider(cycles as f64 * dt),
         "twin_slider_m": twin_slider,

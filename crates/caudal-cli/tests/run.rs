@@ -77,7 +77,8 @@ fn a_virtual_dynamixel_bus_is_driven_over_its_pseudo_terminal() {
                 "--port",
             ])
             .arg(bus.path())
-            .args(["--duration-s", "1", "--json"])
+            // Generous: the test machine may be loaded; a silent servo is a timeout.
+            .args(["--duration-s", "1", "--bus-timeout-ms", "500", "--json"])
             .output()
             .expect("runs"),
     );
