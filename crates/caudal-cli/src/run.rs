@@ -500,6 +500,15 @@ impl Pacer {
     }
 }
 
+/// A flag that SIGINT and SIGTERM set: the loop ends at its next cycle, through the normal stop.
+pub(crate) fn interrupt_flag() -> Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {
+    let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let f = flag.clone();
+    ctrlc::set_handler(move || f.store(true, std::sync::atomic::Ordering::SeqCst))
+        .context("installing the SIGINT/SIGTERM handler")?;
+    Ok(flag)
+}
+
 /// Percentile `p` (0–1) of `v` (sorted in place).
 pub(crate) fn percentile(v: &mut [f64], p: f64) -> f64 {
     if v.is_empty() {
@@ -618,7 +627,14 @@ pub fn run(a: Args) -> Result<()> {
     let mut pace = Pacer::new(dt, cycles);
     let mut last_sent = pace.start();
     let mut result = Ok(());
+    let interrupt = crate::run::interrupt_flag()?;
+    let mut interrupted = false;
     for c in 0..cycles {
+        // Ctrl-C or SIGTERM: out through the normal stop (torque off, data flushed).
+        if interrupt.load(std::sync::atomic::Ordering::SeqCst) {
+            interrupted = true;
+            break;
+        }
         let (t, late) = pace.wait(c);
         let woke = pace.woke();
         // Operator actions (console, script) steer the gait before its goals.
@@ -745,6 +761,7 @@ pub fn run(a: Args) -> Result<()> {
         "commands_clipped": clipped,
         "deadline_misses": misses,
         "watchdog_trips": trips,
+        "interrupted": interrupted,
         "operator_actions": operator_actions,
         "loop_jitter_p50_ms": p50,
         "loop_jitter_p99_ms": p99,

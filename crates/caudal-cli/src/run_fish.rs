@@ -1205,7 +1205,14 @@ pub fn run(a: &Args, robot: &Robot, mut drive: FishDrive) -> Result<()> {
     let mut pace = Pacer::new(dt, cycles);
     let mut last_sent = pace.start();
     let mut result = Ok(());
+    let interrupt = crate::run::interrupt_flag()?;
+    let mut interrupted = false;
     for c in 0..cycles {
+        // Ctrl-C or SIGTERM: out through the normal stop (torque off, data flushed).
+        if interrupt.load(std::sync::atomic::Ordering::SeqCst) {
+            interrupted = true;
+            break;
+        }
         let (t, late) = pace.wait(c);
         let woke = pace.woke();
         // The operator's requests due by this cycle (refusals are reported, not fatal).
@@ -1380,6 +1387,7 @@ pub fn run(a: &Args, robot: &Robot, mut drive: FishDrive) -> Result<()> {
         "commands_unreachable": unreachable,
         "deadline_misses": misses,
         "watchdog_trips": trips,
+        "interrupted": interrupted,
         "operator_actions": operator_actions,
         "loop_jitter_p50_ms": p50,
         "loop_jitter_p99_ms": p99,

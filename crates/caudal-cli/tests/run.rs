@@ -152,3 +152,62 @@ fn goals_faster_than_the_servos_are_clipped_and_counted() {
         }
     }
 }
+
+#[test]
+#[cfg(unix)]
+fn ctrl_c_stops_a_bus_run_with_the_torque_off_and_the_data_kept() {
+    let bus = caudal_runtime::virtual_bus::VirtualBus::spawn(vec![1, 2, 3, 4], Default::default())
+        .expect("virtual bus");
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("run");
+    let mut child = caudal()
+        .args([
+            "run",
+            "robots/tadpole-n3.toml",
+            "--robot",
+            "dynamixel",
+            "--port",
+        ])
+        .arg(bus.path())
+        .args([
+            "--duration-s",
+            "60",
+            "--bus-timeout-ms",
+            "500",
+            "--json",
+            "--out",
+        ])
+        .arg(&out)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("runs");
+    // Wait until the servos are on and moving, then interrupt.
+    let on = (0..200).any(|_| {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        bus.servo(1).is_some_and(|s| s.torque_on)
+    });
+    assert!(on, "the run never turned the torque on");
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let pid = child.id().to_string();
+    let killed = Command::new("kill")
+        .args(["-INT", pid.as_str()])
+        .status()
+        .expect("kill runs");
+    assert!(killed.success());
+    let done = child.wait_with_output().expect("exits");
+    let j = json(&done);
+    assert_eq!(j["interrupted"], true, "{j}");
+    let sent = j["commands_sent"].as_u64().expect("count");
+    assert!(sent > 10 && sent < 6000, "{j}");
+    for id in 1..=4 {
+        let s = bus.servo(id).expect("servo");
+        assert!(!s.torque_on, "servo {id} still has torque after Ctrl-C");
+    }
+    // Every cycle's goals are in the telemetry.
+    let rows = std::fs::read_to_string(out.join("joints.csv"))
+        .expect("joints.csv")
+        .lines()
+        .count();
+    assert_eq!(rows as u64, sent + 1, "header plus one row per cycle");
+}

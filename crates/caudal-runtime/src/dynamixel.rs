@@ -67,6 +67,8 @@ pub struct DynamixelBus {
     ids: Vec<u8>,
     replies: Vec<Option<Packet>>,
     alerted: Vec<u8>,
+    /// Whether torque may be on (asked on, not yet off): dropping the bus turns it off.
+    torque_on: bool,
 }
 
 /// The serial port and codec state, apart from the id list so both can be borrowed at once.
@@ -113,6 +115,7 @@ impl DynamixelBus {
             },
             replies: Vec::with_capacity(ids.len()),
             alerted: Vec::new(),
+            torque_on: false,
             ids,
         })
     }
@@ -179,6 +182,16 @@ impl DynamixelBus {
     }
 }
 
+/// A bus dropped with torque on (a panic, an early return) turns it off: servos never stay
+/// powered behind a runtime that has gone.
+impl Drop for DynamixelBus {
+    fn drop(&mut self) {
+        if self.torque_on {
+            let _ = self.set_torque(false);
+        }
+    }
+}
+
 impl ServoBus for DynamixelBus {
     fn ids(&self) -> &[u8] {
         &self.ids
@@ -186,10 +199,14 @@ impl ServoBus for DynamixelBus {
 
     /// One Write of Torque Enable per servo, each answered, so a missing servo shows here.
     fn set_torque(&mut self, on: bool) -> Result<(), BusError> {
+        if on {
+            self.torque_on = true;
+        }
         for i in 0..self.ids.len() {
             let id = self.ids[i];
             self.write(id, x_series::TORQUE_ENABLE, &[u8::from(on)])?;
         }
+        self.torque_on = on;
         Ok(())
     }
 

@@ -214,6 +214,16 @@ impl UdpBus {
     }
 }
 
+/// A link dropped with torque on (a panic, an early return) asks the agent to turn it off
+/// (the agent's watchdog would within 100 ms anyway).
+impl Drop for UdpBus {
+    fn drop(&mut self) {
+        if self.torque {
+            let _ = self.set_torque(false);
+        }
+    }
+}
+
 impl ServoBus for UdpBus {
     fn ids(&self) -> &[u8] {
         &self.ids
