@@ -177,7 +177,9 @@ fn with_a_token_only_the_right_token_drives_the_agent() {
     }
     let s = agent.stop("-TERM");
     assert_eq!(s["packets_ok"], 52, "{s}");
-    assert_eq!(s["dropped_auth"], 2, "{s}");
+    // Each refused run sent its torque-on and, on its way out, the torque-off a dropped bus
+    // sends when torque may be on: two packets each, all dropped.
+    assert_eq!(s["dropped_auth"], 4, "{s}");
     assert_eq!(s["authenticated"], true, "{s}");
 }
 
