@@ -160,7 +160,7 @@ fn ctrl_c_stops_a_bus_run_with_the_torque_off_and_the_data_kept() {
         .expect("virtual bus");
     let dir = tempfile::tempdir().expect("tmp");
     let out = dir.path().join("run");
-    let mut child = caudal()
+    let child = caudal()
         .args([
             "run",
             "robots/tadpole-n3.toml",
