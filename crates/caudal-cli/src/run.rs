@@ -17,7 +17,7 @@
 //! also `imu.csv` and the servos' temperatures (`crate::run_sensors`). Chain robots (the
 //! tadpole) here; the five-bar fish in `crate::run_fish`.
 
-use crate::run_sensors::{imu_row, Head, TwinSensors, IMU_HEADER};
+use crate::run_sensors::{imu_row, Head, ImuSample, TwinSensors, IMU_HEADER};
 use crate::UserError;
 use anyhow::{Context, Result};
 use caudal_core::{Command, Gait, JointCommand, Simulator};
@@ -286,6 +286,30 @@ impl Telemetry {
             timing,
             last_flush: Instant::now(),
         })
+    }
+
+    /// One cycle's rows in every file: `row`'s, the twin's pose and IMU; flushed each second.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn cycle(
+        &mut self,
+        t: f64,
+        dt: f64,
+        goals: &[f64],
+        clipped: &[bool],
+        fb: &[ServoFeedback],
+        (late, work, missed): (f64, f64, bool),
+        head: Option<&Head>,
+        imu: Option<&ImuSample>,
+    ) -> Result<()> {
+        self.row(t, goals, clipped, fb, late, work, missed)?;
+        if let (Some(p), Some(h)) = (&mut self.pose, head) {
+            let [x, y, yaw] = h.pose;
+            writeln!(p, "{:.4},{x:.6},{y:.6},{:.4}", t + dt, yaw.to_degrees())?;
+        }
+        if let (Some(f), Some(s)) = (&mut self.imu, imu) {
+            writeln!(f, "{}", imu_row(s))?;
+        }
+        self.maybe_flush()
     }
 
     /// One cycle's rows of `joints.csv`, `power.csv` and `loop.csv`.
@@ -722,15 +746,16 @@ pub fn run(a: Args) -> Result<()> {
         };
         op.publish(t + dt, stats, &fb, head.as_ref().map(|h| h.pose));
         if let Some(tl) = &mut tel {
-            tl.row(t, &goals, &clipped_now, &fb, late, work, missed)?;
-            if let (Some(p), Some(h)) = (&mut tl.pose, &head) {
-                let [x, y, yaw] = h.pose;
-                writeln!(p, "{:.4},{x:.6},{y:.6},{:.4}", t + dt, yaw.to_degrees())?;
-            }
-            if let (Some(f), Some(s)) = (&mut tl.imu, &imu) {
-                writeln!(f, "{}", imu_row(s))?;
-            }
-            tl.maybe_flush()?;
+            tl.cycle(
+                t,
+                dt,
+                &goals,
+                &clipped_now,
+                &fb,
+                (late, work, missed),
+                head.as_ref(),
+                imu.as_ref(),
+            )?;
         }
     }
     // Whatever happened, the servos stop and the data are kept.

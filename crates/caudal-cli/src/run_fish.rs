@@ -35,7 +35,7 @@
 
 use crate::operator::{self, Action, FishChange, Refusal};
 use crate::run::{write_run_toml, Args, Pacer, RobotArg, Telemetry};
-use crate::run_sensors::{imu_row, Head, TwinSensors};
+use crate::run_sensors::{Head, TwinSensors};
 use crate::UserError;
 use anyhow::{Context, Result};
 use caudal_core::mechanism::FiveBar;
@@ -1309,15 +1309,16 @@ pub fn run(a: &Args, robot: &Robot, mut drive: FishDrive) -> Result<()> {
         };
         op.publish(t + dt, stats, &fb, head.as_ref().map(|h| h.pose));
         if let Some(tl) = &mut tel {
-            tl.row(t, &goals, &clipped_now, &fb, late, work, missed)?;
-            if let (Some(p), Some(h)) = (&mut tl.pose, &head) {
-                let [x, y, yaw] = h.pose;
-                writeln!(p, "{:.4},{x:.6},{y:.6},{:.4}", t + dt, yaw.to_degrees())?;
-            }
-            if let (Some(f), Some(s)) = (&mut tl.imu, &imu) {
-                writeln!(f, "{}", imu_row(s))?;
-            }
-            tl.maybe_flush()?;
+            tl.cycle(
+                t,
+                dt,
+                &goals,
+                &clipped_now,
+                &fb,
+                (late, work, missed),
+                head.as_ref(),
+                imu.as_ref(),
+            )?;
         }
         if let Some(w) = &mut mech_log {
             let p = drive
