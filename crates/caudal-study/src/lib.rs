@@ -15,6 +15,7 @@ pub mod modulation;
 pub mod optimize;
 pub mod pool;
 pub mod simulate;
+pub mod stepper;
 pub mod stiffness_fish;
 pub mod study;
 pub mod tadpole;

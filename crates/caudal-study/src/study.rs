@@ -831,65 +831,25 @@ pub fn sweep_with(
             limit: opts.max_cases,
         });
     }
-    let header = study.header();
     let n = (0..all).filter(|k| k % n_shard == k_shard).count();
-    let mut notes = Vec::new();
-    let mut done: Vec<Row> = Vec::new();
-    let mut lock = None;
-    let writer = match out {
-        Some(dir) => {
-            let held = crate::folder::FolderLock::take(dir)?;
-            crate::folder::claim(&held, study, opts.fresh)?;
-            lock = Some(held);
-            let path = dir.join("results.csv");
-            let ioe = |source| StudyError::Write {
-                path: path.clone(),
-                source,
-            };
-            if path.exists() {
-                done = read_results(&path, &header)?;
-                let before = done.len();
-                let mut seen = HashSet::new();
-                done.retain(|r| seen.insert(r.case));
-                if done.len() < before {
-                    rewrite_results(&path, &header, &done)?;
-                    notes.push(format!(
-                        "{}: removed {} duplicated case rows (kept the first of each case)",
-                        path.display(),
-                        before - done.len()
-                    ));
-                }
-            }
-            let f = std::fs::OpenOptions::new()
-                .create(true)
-                .append(true)
-                .open(&path)
-                .map_err(ioe)?;
-            let empty = f.metadata().map_err(ioe)?.len() == 0;
-            let mut w = CsvWriter::new(f);
-            if empty {
-                w.write_texts(header.iter().map(String::as_str))
-                    .and_then(|()| w.flush())
-                    .map_err(ioe)?;
-            }
-            Some(Mutex::new(w))
-        }
-        None => None,
+    let folder = out
+        .map(|dir| SweepFolder::open(study, dir, opts.fresh))
+        .transpose()?;
+    let todo: Vec<usize> = match &folder {
+        Some(f) => f.todo(study, opts.shard),
+        None => (0..all).filter(|k| k % n_shard == k_shard).collect(),
     };
-    let seen: HashSet<usize> = done.iter().map(|r| r.case).collect();
-    let todo: Vec<usize> = (0..all)
-        .filter(|k| k % n_shard == k_shard && !seen.contains(k))
-        .collect();
-    let count = std::sync::atomic::AtomicUsize::new(done.len());
-    progress(done.len(), n);
+    let count = std::sync::atomic::AtomicUsize::new(n - todo.len());
+    progress(n - todo.len(), n);
+    let folder = folder.map(Mutex::new);
     let write_err = Mutex::new(None);
     let new_rows: Vec<Row> = todo
         .par_iter()
         .map(|&k| {
             let row = study.run(k);
-            if let Some(w) = &writer {
-                if let Ok(mut f) = w.lock() {
-                    if let Err(e) = write_result_row(&mut *f, &row) {
+            if let Some(f) = &folder {
+                if let Ok(mut f) = f.lock() {
+                    if let Err(e) = f.write(&row) {
                         if let Ok(mut we) = write_err.lock() {
                             we.get_or_insert(e);
                         }
@@ -901,19 +861,145 @@ pub fn sweep_with(
             row
         })
         .collect();
-    if let (Ok(Some(source)), Some(dir)) = (write_err.into_inner(), out) {
-        return Err(StudyError::Write {
-            path: dir.join("results.csv"),
+    if let Ok(Some(e)) = write_err.into_inner() {
+        return Err(e);
+    }
+    match folder {
+        Some(f) => {
+            let mut f = f.into_inner().map_err(|_| StudyError::field("--out", "", "a results folder no thread left half-written"))?;
+            for r in &new_rows {
+                f.seen.insert(r.case);
+            }
+            f.done.extend(new_rows);
+            f.finish(study)
+        }
+        None => {
+            let mut rows = new_rows;
+            rows.sort_by_key(|r| r.case);
+            Ok(SweepReport {
+                rows,
+                notes: Vec::new(),
+            })
+        }
+    }
+}
+
+/// A sweep's results folder, held for one sweep: locked, claimed for its study
+/// ([`crate::folder`]), its finished rows read back (duplicates removed, a torn last row cut
+/// off), and `results.csv` open for appending. [`sweep_with`] runs on it; an executor of its
+/// own (the Python package's Ray executor, issue 16) runs the cases of [`SweepFolder::todo`]
+/// anywhere and hands each row to [`SweepFolder::append`], then [`SweepFolder::finish`]
+/// writes `results.parquet`: the same files as a local sweep, resumable the same way.
+pub struct SweepFolder {
+    _lock: crate::folder::FolderLock,
+    dir: PathBuf,
+    writer: CsvWriter<std::fs::File>,
+    done: Vec<Row>,
+    /// The cases of `done`.
+    seen: HashSet<usize>,
+    notes: Vec<String>,
+}
+
+impl std::fmt::Debug for SweepFolder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SweepFolder")
+            .field("dir", &self.dir)
+            .field("done", &self.done.len())
+            .finish()
+    }
+}
+
+impl SweepFolder {
+    /// Lock and claim `dir` for `study` (`fresh`: remove another study's results instead of
+    /// refusing) and read back the rows already finished there.
+    pub fn open(study: &Study, dir: &Path, fresh: bool) -> Result<Self, StudyError> {
+        let lock = crate::folder::FolderLock::take(dir)?;
+        crate::folder::claim(&lock, study, fresh)?;
+        let header = study.header();
+        let path = dir.join("results.csv");
+        let ioe = |source| StudyError::Write {
+            path: path.clone(),
             source,
-        });
+        };
+        let mut done = Vec::new();
+        let mut notes = Vec::new();
+        if path.exists() {
+            done = read_results(&path, &header)?;
+            let before = done.len();
+            let mut seen = HashSet::new();
+            done.retain(|r: &Row| seen.insert(r.case));
+            if done.len() < before {
+                rewrite_results(&path, &header, &done)?;
+                notes.push(format!(
+                    "{}: removed {} duplicated case rows (kept the first of each case)",
+                    path.display(),
+                    before - done.len()
+                ));
+            }
+        }
+        let f = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&path)
+            .map_err(ioe)?;
+        let empty = f.metadata().map_err(ioe)?.len() == 0;
+        let mut writer = CsvWriter::new(f);
+        if empty {
+            writer
+                .write_texts(header.iter().map(String::as_str))
+                .and_then(|()| writer.flush())
+                .map_err(ioe)?;
+        }
+        Ok(Self {
+            _lock: lock,
+            dir: dir.to_path_buf(),
+            writer,
+            seen: done.iter().map(|r| r.case).collect(),
+            done,
+            notes,
+        })
     }
-    done.extend(new_rows);
-    done.sort_by_key(|r| r.case);
-    if let Some(dir) = out {
-        write_parquet(&dir.join("results.parquet"), study, &done)?;
+
+    /// The rows already finished, in file order.
+    pub fn done(&self) -> &[Row] {
+        &self.done
     }
-    drop(lock);
-    Ok(SweepReport { rows: done, notes })
+
+    /// The cases of shard `(K, N)` still to run, in case order.
+    pub fn todo(&self, study: &Study, (k_shard, n_shard): (usize, usize)) -> Vec<usize> {
+        (0..study.n_cases())
+            .filter(|k| k % n_shard.max(1) == k_shard && !self.seen.contains(k))
+            .collect()
+    }
+
+    fn write(&mut self, row: &Row) -> Result<(), StudyError> {
+        write_result_row(&mut self.writer, row).map_err(|source| StudyError::Write {
+            path: self.dir.join("results.csv"),
+            source,
+        })
+    }
+
+    /// Append a finished row to `results.csv` (flushed at once) unless its case is already
+    /// there; returns whether it was written.
+    pub fn append(&mut self, row: Row) -> Result<bool, StudyError> {
+        if self.seen.contains(&row.case) {
+            return Ok(false);
+        }
+        self.write(&row)?;
+        self.seen.insert(row.case);
+        self.done.push(row);
+        Ok(true)
+    }
+
+    /// Write `results.parquet` and return every row, sorted by case, with the notes.
+    pub fn finish(mut self, study: &Study) -> Result<SweepReport, StudyError> {
+        self.done.sort_by_key(|r| r.case);
+        write_parquet(&self.dir.join("results.parquet"), study, &self.done)?;
+        Ok(SweepReport {
+            rows: std::mem::take(&mut self.done),
+            notes: std::mem::take(&mut self.notes),
+        })
+    }
 }
 
 /// Replace a results file by the header and `rows`, atomically.

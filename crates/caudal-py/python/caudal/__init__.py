@@ -18,7 +18,7 @@ from typing import Any, Dict, List, Optional, Tuple, Union
 
 from . import _caudal
 
-__all__ = ["InputError", "Robot", "SimulationResult"]
+__all__ = ["InputError", "Robot", "SimulationResult", "Simulator", "Study", "sweep"]
 __version__ = "0.1.0"
 
 InputError = _caudal.InputError
@@ -86,6 +86,56 @@ class Robot:
         Raises :class:`InputError` if the file is missing or invalid (the CLI's message).
         """
         return cls(_caudal.Robot.load(os.fspath(path)))
+
+    @classmethod
+    def bundled(cls, name: str) -> "Robot":
+        """A robot bundled in the package: the repository's ``robots/NAME.toml`` (embedded in
+        the wheel), e.g. ``"tadpole-n3"`` or ``"stiffness-fish"``."""
+        return cls(_caudal.Robot.bundled(name))
+
+    def simulator(
+        self,
+        amplitude_deg: Optional[float] = None,
+        frequency_hz: Optional[float] = None,
+        phase_lag_deg: Optional[float] = None,
+        bias_deg: Optional[float] = None,
+        *,
+        current_m_s: Optional[float] = None,
+        servo_model: bool = False,
+        gait: Optional[str] = None,
+        mode: Optional[str] = None,
+        gamma_m: Optional[float] = None,
+        delta_l_m: Optional[float] = None,
+        rtol: Optional[float] = None,
+        atol: Optional[float] = None,
+    ) -> "Simulator":
+        """A steppable engine (issue 7's stepping): built once, advanced by any time step,
+        steered between steps.
+
+        The parameters are :meth:`simulate`'s (same checks, same messages); ``gait`` may also
+        be ``"direct"``: the joints follow targets set by ``set(joint_targets_deg=...)``
+        through the gait's critically damped filter (chain robots).
+
+        >>> sim = caudal.Robot.bundled("tadpole-n3").simulator()
+        >>> sim.advance(5.0); sim.set(bias_deg=10); sim.advance(5.0)
+        >>> sim.state()["yaw_rad"]
+        """
+        return Simulator(
+            self._native.simulator(
+                amplitude_deg=_float(amplitude_deg),
+                frequency_hz=_float(frequency_hz),
+                phase_lag_deg=_float(phase_lag_deg),
+                bias_deg=_float(bias_deg),
+                current_m_s=_float(current_m_s),
+                servo_model=bool(servo_model),
+                gait=gait,
+                mode=mode,
+                gamma_m=_float(gamma_m),
+                delta_l_m=_float(delta_l_m),
+                rtol=_float(rtol),
+                atol=_float(atol),
+            )
+        )
 
     @property
     def name(self) -> str:
@@ -167,6 +217,120 @@ class Robot:
 
     def __repr__(self) -> str:
         return f"Robot(name={self.name!r}, path={self.path!r})"
+
+
+class Simulator:
+    """A robot's engine stepped and steered from Python (see :meth:`Robot.simulator`).
+
+    ``advance`` releases the GIL. The stiffness fish's slider (``set(free_length_m=...)``)
+    moves at the next beat-period boundary (the model is rebuilt there with the state
+    carried over); time, work and energy run on.
+    """
+
+    __slots__ = ("_native",)
+
+    def __init__(self, native: Any):
+        self._native = native
+
+    def set(
+        self,
+        *,
+        amplitude_deg: Optional[float] = None,
+        frequency_hz: Optional[float] = None,
+        phase_lag_deg: Optional[float] = None,
+        bias_deg: Optional[float] = None,
+        amplitudes_deg: Optional[List[float]] = None,
+        biases_deg: Optional[List[float]] = None,
+        joint_targets_deg: Optional[List[float]] = None,
+        free_length_m: Optional[float] = None,
+    ) -> None:
+        """Steer between steps; arguments left at ``None`` are unchanged.
+
+        :param amplitude_deg: amplitude of every undulating joint, degrees (CPG: filtered).
+        :param frequency_hz: beat frequency, Hz (the phase runs on).
+        :param phase_lag_deg: phase lag ξ between neighbouring joints, degrees.
+        :param bias_deg: bias B of the bias joint, degrees (CPG: filtered, eq. 3.1).
+        :param amplitudes_deg: amplitude per oscillator, degrees.
+        :param biases_deg: bias per oscillator, degrees.
+        :param joint_targets_deg: target per joint channel, degrees (``gait="direct"``).
+        :param free_length_m: stiffness fish: slider free length L_s, m (its range is
+            :attr:`free_length_range_m`).
+        :raises InputError: a value out of range or a command this gait does not take.
+        """
+        self._native.set(
+            amplitude_deg=_float(amplitude_deg),
+            frequency_hz=_float(frequency_hz),
+            phase_lag_deg=_float(phase_lag_deg),
+            bias_deg=_float(bias_deg),
+            amplitudes_deg=None if amplitudes_deg is None else [float(v) for v in amplitudes_deg],
+            biases_deg=None if biases_deg is None else [float(v) for v in biases_deg],
+            joint_targets_deg=None
+            if joint_targets_deg is None
+            else [float(v) for v in joint_targets_deg],
+            free_length_m=_float(free_length_m),
+        )
+
+    def advance(self, dt: float) -> None:
+        """Advance by ``dt`` seconds, landing on ``time_s + dt`` exactly (GIL released)."""
+        self._native.advance(float(dt))
+
+    def reset(self) -> None:
+        """Back to the start state (the gait it was built with, the file's free length)."""
+        self._native.reset()
+
+    def state(self) -> Dict[str, Any]:
+        """What the sensors (and the twin) read now, units in the keys: ``t_s``, ``x_m``,
+        ``y_m``, ``yaw_rad``, ``yaw_rate_rad_s`` (IMU), ``forward_speed_m_s``,
+        ``lateral_speed_m_s`` (head axes; the twin's truth), ``joint_angle_rad``,
+        ``joint_rate_rad_s``, ``joint_torque_n_m`` (lists over :attr:`joints`),
+        ``servo_current_a`` (one per servo: two for a five-bar joint), ``power_w``,
+        ``work_j``, ``electrical_energy_j``, ``free_length_m`` (stiffness fish, else None)."""
+        return self._native.state()
+
+    @property
+    def time_s(self) -> float:
+        """Time since the start, s."""
+        return self._native.time_s
+
+    @property
+    def period_s(self) -> float:
+        """Beat period of the gait now, s."""
+        return self._native.period_s
+
+    @property
+    def joints(self) -> List[str]:
+        """Names of the actuated joints (order of the state's joint lists)."""
+        return self._native.joints
+
+    @property
+    def mass_kg(self) -> float:
+        """Robot mass, kg."""
+        return self._native.mass_kg
+
+    @property
+    def body_length_m(self) -> float:
+        """Body length, m."""
+        return self._native.body_length_m
+
+    @property
+    def free_length_range_m(self) -> Optional[Tuple[float, float]]:
+        """The stiffness fish's slider range ``(min, max)``, m; None for other robots."""
+        return self._native.free_length_range_m
+
+    def __repr__(self) -> str:
+        return f"Simulator(t_s={self.time_s!r}, joints={self.joints!r})"
+
+
+from ._sweep import Study, sweep  # noqa: E402
+
+try:  # Gymnasium environments under caudal/ ids, when gymnasium is installed.
+    import gymnasium as _gym  # noqa: F401
+except ImportError:  # pragma: no cover
+    pass
+else:
+    from . import envs as _envs
+
+    _envs.register()
 
 
 def _float(v: Optional[float]) -> Optional[float]:
