@@ -6,7 +6,6 @@ use anyhow::Result;
 use caudal_lab::analysis::{AnalysisSettings, Metrics};
 use caudal_lab::Estimate;
 use caudal_study::experiment::{self, Discovery, ExperimentError, Run};
-use serde_json::{json, Map, Value};
 use std::path::PathBuf;
 
 /// Options shared by `analyze` and `compare`: what the recordings do not say.
@@ -100,51 +99,14 @@ pub fn discover(path: &std::path::Path, lab: &LabOptions) -> Result<Discovery> {
 pub fn run(a: Args) -> Result<()> {
     let settings = a.lab.settings()?;
     let d = discover(&a.path, &a.lab)?;
-    let mut per_run: Vec<(&Run, Metrics)> = Vec::new();
-    for r in &d.runs {
-        let m = experiment::analyze_run(r, &settings).map_err(classify)?;
-        per_run.push((r, m));
-    }
-    let combined = if per_run.len() > 1 {
-        let ms: Vec<Metrics> = per_run.iter().map(|(_, m)| m.clone()).collect();
-        Some(experiment::combine(&ms))
-    } else {
-        None
-    };
+    let analysis = experiment::analyze_all(d, &settings).map_err(classify)?;
     if a.json {
-        let mut top = match &combined {
-            Some(c) => metrics_json(c),
-            None => metrics_json(&per_run[0].1),
-        };
-        top.insert("path".into(), json!(a.path.display().to_string()));
-        let runs: Vec<Value> = per_run
-            .iter()
-            .map(|(r, m)| {
-                let mut o = metrics_json(m);
-                o.insert("run".into(), json!(r.label));
-                o.insert(
-                    "files".into(),
-                    json!(r
-                        .files
-                        .iter()
-                        .map(|(p, f)| json!({"path": p.display().to_string(), "format": f.name()}))
-                        .collect::<Vec<_>>()),
-                );
-                Value::Object(o)
-            })
-            .collect();
-        top.insert("runs".into(), Value::Array(runs));
-        top.insert(
-            "skipped".into(),
-            json!(d
-                .skipped
-                .iter()
-                .map(|p| p.display().to_string())
-                .collect::<Vec<_>>()),
-        );
-        println!("{}", Value::Object(top));
+        println!("{}", analysis.json(&a.path.display().to_string()));
         return Ok(());
     }
+    let d = &analysis.discovery;
+    let per_run: Vec<(&Run, &Metrics)> = d.runs.iter().zip(&analysis.runs).collect();
+    let combined = analysis.combined.as_ref();
     for (r, m) in &per_run {
         let files: Vec<String> = r
             .files
@@ -166,27 +128,6 @@ pub fn run(a: Args) -> Result<()> {
         eprintln!("skipped {} file(s) no importer recognises", d.skipped.len());
     }
     Ok(())
-}
-
-/// The metrics as JSON keys (`speed_m_s`, `speed_m_s_uncertainty`, …).
-pub fn metrics_json(m: &Metrics) -> Map<String, Value> {
-    let mut o = Map::new();
-    for (k, e) in m.entries() {
-        match e {
-            Some(e) => {
-                o.insert(k.to_string(), json!(e.value));
-                o.insert(format!("{k}_uncertainty"), json!(e.uncertainty));
-            }
-            None => {
-                o.insert(k.to_string(), Value::Null);
-            }
-        }
-    }
-    o.insert("cycles".into(), json!(m.cycles));
-    o.insert("steady_from_s".into(), json!(m.steady_from_s));
-    o.insert("steady_to_s".into(), json!(m.steady_to_s));
-    o.insert("notes".into(), json!(m.notes));
-    o
 }
 
 fn print_metrics(m: &Metrics) {

@@ -4,7 +4,6 @@
 
 use crate::{classify, UserError};
 use anyhow::{Context, Result};
-use caudal_io::Table;
 use caudal_study::identify::{
     self, Fit, Identification, IdentifyError, Method, Problem, SynthOptions,
 };
@@ -85,7 +84,7 @@ pub fn run(a: Args) -> Result<()> {
     let wall = t0.elapsed().as_secs_f64();
     bar.finish_and_clear();
 
-    let result = result_json(&a.file, &problem, &fit, wall);
+    let result = identify::identify_json(&a.file, &problem, &fit, wall);
     if let Some(dir) = &a.out {
         write_outputs(dir, &problem, &fit, &result)
             .with_context(|| format!("writing outputs into {}", dir.display()))?;
@@ -151,44 +150,6 @@ fn synthesize(a: &Args, id: &Identification, spec: &str) -> Result<()> {
     Ok(())
 }
 
-fn result_json(file: &Path, p: &Problem, fit: &Fit, wall: f64) -> Value {
-    let best: Map<String, Value> = fit
-        .best_pairs()
-        .into_iter()
-        .map(|(c, v)| (c.name().to_string(), json!(v)))
-        .collect();
-    let cases: Vec<Value> =
-        p.id.cases
-            .iter()
-            .zip(&fit.best.case_rmse)
-            .map(|(c, r)| {
-                json!({
-                    "amplitude_deg": c.amplitude_deg,
-                    "frequency_hz": c.frequency_hz,
-                    "phase_lag_deg": c.phase_lag_deg,
-                    "file": c.file.display().to_string(),
-                    "rmse": r,
-                })
-            })
-            .collect();
-    json!({
-        "best": best,
-        "rmse": fit.best.rmse,
-        "rmse_unit": p.id.quantity.unit(),
-        "quantity": p.id.quantity.name(),
-        "equation": p.id.quantity.equation(),
-        "evaluations": fit.evaluations,
-        "simulations": fit.simulations,
-        "iterations": fit.iterations,
-        "converged": fit.converged,
-        "method": fit.method.name(),
-        "wall_time_s": wall,
-        "identification_file": file.display().to_string(),
-        "robot_file": p.id.robot_path.display().to_string(),
-        "cases": cases,
-    })
-}
-
 fn print_result(p: &Problem, fit: &Fit, wall: f64) {
     let q = p.id.quantity;
     println!(
@@ -232,81 +193,8 @@ fn print_result(p: &Problem, fit: &Fit, wall: f64) {
     );
 }
 
+/// Write `--out DIR`'s files, after checking the folder is usable.
 fn write_outputs(dir: &Path, p: &Problem, fit: &Fit, result: &Value) -> Result<()> {
     crate::prepare_out(dir)?;
-    caudal_io::write_json_atomic(&dir.join("result.json"), result)?;
-    let unit = match p.id.quantity.unit() {
-        "m/s" => "m_s",
-        u => u,
-    };
-    let rmse_col = format!("mean_rmse_{unit}");
-    let names: Vec<&str> = fit.coefficients.iter().map(|c| c.name()).collect();
-    let table_of = |evals: &[identify::Evaluation]| {
-        let mut t = Table::new();
-        for (j, n) in names.iter().enumerate() {
-            t.push(*n, evals.iter().map(|e| e.values[j]).collect());
-        }
-        t.push(rmse_col.clone(), evals.iter().map(|e| e.rmse).collect());
-        t
-    };
-    if let Some(s) = &fit.surface {
-        let file = if fit.method == Method::Grid {
-            "surface.csv"
-        } else {
-            "coarse_surface.csv"
-        };
-        caudal_io::write_csv(&dir.join(file), &table_of(&s.points))?;
-        if s.axes.len() == 2 {
-            let (x, y) = (&s.axes[0], &s.axes[1]);
-            // Points are row-major with the second coefficient fastest: z[i][j] at (x[j], y[i])
-            // needs y = second coefficient's rows, so transpose.
-            let z: Vec<Vec<f64>> = (0..y.len())
-                .map(|i| {
-                    (0..x.len())
-                        .map(|j| s.points[j * y.len() + i].rmse)
-                        .collect()
-                })
-                .collect();
-            let svg = if fit.method == Method::Grid {
-                "heatmap.svg"
-            } else {
-                "coarse_heatmap.svg"
-            };
-            caudal_io::plot_heatmap(
-                &dir.join(svg),
-                &format!(
-                    "mean RMSE of {} (eq. {})",
-                    p.id.quantity.name(),
-                    p.id.quantity.equation()
-                ),
-                &format!(
-                    "{} {}",
-                    fit.coefficients[0].symbol(),
-                    fit.coefficients[0].name()
-                ),
-                x,
-                &format!(
-                    "{} {}",
-                    fit.coefficients[1].symbol(),
-                    fit.coefficients[1].name()
-                ),
-                y,
-                &z,
-                &format!("RMSE, {}", p.id.quantity.unit()),
-            )?;
-        }
-    }
-    if !fit.history.is_empty() {
-        caudal_io::write_csv(&dir.join("evaluations.csv"), &table_of(&fit.history))?;
-    }
-    for i in 0..p.id.cases.len() {
-        let sim = p.fitted(&fit.best.values, i).map_err(user)?;
-        let col = p.id.quantity.column();
-        let t = Table::new()
-            .with("t_s", sim.t)
-            .with(format!("measured_{col}"), p.data[i].y.clone())
-            .with(format!("simulated_{col}"), sim.y);
-        caudal_io::write_csv(&dir.join(format!("fit_case_{:02}.csv", i + 1)), &t)?;
-    }
-    Ok(())
+    identify::write_identify_outputs(dir, p, fit, result).map_err(user)
 }

@@ -196,76 +196,15 @@ pub fn run_optimize(a: OptimizeArgs) -> Result<()> {
     let progress = |done: usize, _n: usize| pb.set_position(done as u64);
     let o = optimize(&study, a.out.as_deref(), &progress).map_err(classify)?;
     pb.finish_and_clear();
-    let to_map = |v: &[(String, f64)]| {
-        let mut m = Map::new();
-        for (k, x) in v {
-            m.insert(k.clone(), num(*x));
-        }
-        Value::Object(m)
-    };
-    let pareto: Vec<Value> = o
-        .pareto
-        .iter()
-        .map(|r| {
-            let mut m = Map::new();
-            for ((n, _), v) in study.params.iter().zip(&r.values) {
-                m.insert(n.clone(), num(*v));
-            }
-            m.insert("speed_m_s".into(), num(r.metric("speed_m_s")));
-            m.insert("mean_power_w".into(), num(r.metric("mean_power_w")));
-            Value::Object(m)
-        })
-        .collect();
     if let Some(dir) = &a.out {
-        let mut t = caudal_io::Table::new();
-        for (i, (n, _)) in study.params.iter().enumerate() {
-            t.push(n.clone(), o.pareto.iter().map(|r| r.values[i]).collect());
-        }
-        t.push(
-            "speed_m_s",
-            o.pareto.iter().map(|r| r.metric("speed_m_s")).collect(),
-        );
-        t.push(
-            "mean_power_w",
-            o.pareto.iter().map(|r| r.metric("mean_power_w")).collect(),
-        );
-        caudal_io::write_csv(&dir.join("pareto.csv"), &t)?;
+        caudal_study::optimize::write_pareto(dir, &study, &o)?;
     }
     let spec = study
         .spec
         .optimize
         .clone()
         .unwrap_or_else(|| unreachable!("checked above"));
-    let out = json!({
-        "best": to_map(&o.best),
-        "index": o.index,
-        "speed_m_s": o.speed,
-        "mean_power_w": o.power,
-        "cot": num(o.cot),
-        "grid_best": to_map(&o.grid_best),
-        "grid_index": o.grid_index,
-        "evaluations": o.evaluations,
-        "index_kind": format!("{:?}", spec.index),
-        "c1": spec.c1,
-        "c2": spec.c2,
-        "v_max_m_s": o.norm.0,
-        "p_min": o.norm.1,
-        "pareto": pareto,
-        "per": o.groups.iter().map(|g| {
-            let mut best = Map::new();
-            for ((n, _), v) in study.params.iter().zip(&g.best.values) {
-                best.insert(n.clone(), num(*v));
-            }
-            json!({
-                "value": g.value,
-                "best": Value::Object(best),
-                "index": num(g.index),
-                "speed_m_s": num(g.best.metric("speed_m_s")),
-                "mean_power_w": num(g.best.metric("mean_power_w")),
-                "cot_j_per_m_kg": num(g.best.metric("cot_j_per_m_kg")),
-            })
-        }).collect::<Vec<_>>(),
-    });
+    let out = caudal_study::optimize::optimum_json(&study, &spec, &o);
     if a.json {
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {

@@ -7,6 +7,7 @@
 //! and a DataFrame. The GIL is released while the engine runs. [`stepping`] steps a robot
 //! from Python (`Robot.simulator`), [`sweep`] runs studies (locally or in chunks anywhere).
 
+mod reports;
 mod stepping;
 mod sweep;
 
@@ -31,14 +32,38 @@ struct Robot {
 
 /// The robot files of the repository's `robots/`, embedded in the wheel.
 const BUNDLED: [(&str, &str); 8] = [
-    ("tadpole-n2", include_str!("../../../robots/tadpole-n2.toml")),
-    ("tadpole-n3", include_str!("../../../robots/tadpole-n3.toml")),
-    ("tadpole-n4", include_str!("../../../robots/tadpole-n4.toml")),
-    ("tadpole-n5", include_str!("../../../robots/tadpole-n5.toml")),
-    ("stiffness-fish", include_str!("../../../robots/stiffness-fish.toml")),
-    ("bistable-fish", include_str!("../../../robots/bistable-fish.toml")),
-    ("bistable-fish-wide", include_str!("../../../robots/bistable-fish-wide.toml")),
-    ("rigid-tail-fish", include_str!("../../../robots/rigid-tail-fish.toml")),
+    (
+        "tadpole-n2",
+        include_str!("../../../robots/tadpole-n2.toml"),
+    ),
+    (
+        "tadpole-n3",
+        include_str!("../../../robots/tadpole-n3.toml"),
+    ),
+    (
+        "tadpole-n4",
+        include_str!("../../../robots/tadpole-n4.toml"),
+    ),
+    (
+        "tadpole-n5",
+        include_str!("../../../robots/tadpole-n5.toml"),
+    ),
+    (
+        "stiffness-fish",
+        include_str!("../../../robots/stiffness-fish.toml"),
+    ),
+    (
+        "bistable-fish",
+        include_str!("../../../robots/bistable-fish.toml"),
+    ),
+    (
+        "bistable-fish-wide",
+        include_str!("../../../robots/bistable-fish-wide.toml"),
+    ),
+    (
+        "rigid-tail-fish",
+        include_str!("../../../robots/rigid-tail-fish.toml"),
+    ),
 ];
 
 /// Columns of the time series: (name with unit, values).
@@ -70,8 +95,8 @@ impl Robot {
             )));
         };
         let path = format!("robots/{name}.toml");
-        let t: toml::Table = toml::from_str(text)
-            .map_err(|e| PyRuntimeError::new_err(format!("{path}: {e}")))?;
+        let t: toml::Table =
+            toml::from_str(text).map_err(|e| PyRuntimeError::new_err(format!("{path}: {e}")))?;
         let robot = caudal_robots::robot_from_table(t, std::path::Path::new(&path))
             .map_err(|e| InputError::new_err(e.to_string()))?;
         Ok(Self { robot, path })
@@ -217,6 +242,9 @@ fn _caudal(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<stepping::Simulator>()?;
     m.add_class::<sweep::Study>()?;
     m.add_class::<sweep::SweepFolder>()?;
+    m.add_function(wrap_pyfunction!(reports::optimize, m)?)?;
+    m.add_function(wrap_pyfunction!(reports::identify, m)?)?;
+    m.add_function(wrap_pyfunction!(reports::analyze, m)?)?;
     m.add("InputError", m.py().get_type::<InputError>())?;
     Ok(())
 }

@@ -41,7 +41,9 @@ fn radians(name: &str, v: &[f64]) -> PyResult<Vec<f64>> {
             if d.is_finite() {
                 Ok(d.to_radians())
             } else {
-                Err(InputError::new_err(format!("{name} = {d} is out of range: a finite angle in degrees")))
+                Err(InputError::new_err(format!(
+                    "{name} = {d} is out of range: a finite angle in degrees"
+                )))
             }
         })
         .collect()

@@ -130,7 +130,9 @@ impl SweepFolder {
             .map_err(|_| PyRuntimeError::new_err("the sweep folder failed in another thread"))?;
         match g.as_mut() {
             Some(folder) => f(folder),
-            None => Err(PyRuntimeError::new_err("the sweep folder is already finished")),
+            None => Err(PyRuntimeError::new_err(
+                "the sweep folder is already finished",
+            )),
         }
     }
 

@@ -490,3 +490,101 @@ fn overlays(
     }
     out
 }
+
+/// Every run found under a path, analysed: per-run metrics and, for several runs, their
+/// combination (what `caudal analyze` reports).
+#[derive(Clone, Debug)]
+pub struct Analysis {
+    /// The runs found and the files skipped.
+    pub discovery: Discovery,
+    /// The metrics of each run, in the order of `discovery.runs`.
+    pub runs: Vec<Metrics>,
+    /// The runs combined (mean, spread) when there are several.
+    pub combined: Option<Metrics>,
+}
+
+/// Analyse every run of a discovery with `settings` (each run's `run.toml` adds its own).
+pub fn analyze_all(
+    discovery: Discovery,
+    settings: &AnalysisSettings,
+) -> Result<Analysis, ExperimentError> {
+    let runs = discovery
+        .runs
+        .iter()
+        .map(|r| analyze_run(r, settings))
+        .collect::<Result<Vec<_>, _>>()?;
+    let combined = (runs.len() > 1).then(|| combine(&runs));
+    Ok(Analysis {
+        discovery,
+        runs,
+        combined,
+    })
+}
+
+impl Analysis {
+    /// The object `caudal analyze --json` prints: the metrics (combined over the runs when
+    /// there are several), each with an `_uncertainty` twin, `path` (as given), `runs` (each
+    /// run's metrics, label and files) and `skipped` (files no importer recognises).
+    pub fn json(&self, path: &str) -> serde_json::Value {
+        use serde_json::{json, Value};
+        let mut top = match (&self.combined, self.runs.first()) {
+            (Some(c), _) => metrics_json(c),
+            (None, Some(m)) => metrics_json(m),
+            (None, None) => serde_json::Map::new(),
+        };
+        top.insert("path".into(), json!(path));
+        let runs: Vec<Value> = self
+            .discovery
+            .runs
+            .iter()
+            .zip(&self.runs)
+            .map(|(r, m)| {
+                let mut o = metrics_json(m);
+                o.insert("run".into(), json!(r.label));
+                o.insert(
+                    "files".into(),
+                    json!(r
+                        .files
+                        .iter()
+                        .map(|(p, f)| json!({"path": p.display().to_string(), "format": f.name()}))
+                        .collect::<Vec<_>>()),
+                );
+                Value::Object(o)
+            })
+            .collect();
+        top.insert("runs".into(), Value::Array(runs));
+        top.insert(
+            "skipped".into(),
+            json!(self
+                .discovery
+                .skipped
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()),
+        );
+        Value::Object(top)
+    }
+}
+
+/// The metrics as JSON keys (`speed_m_s`, `speed_m_s_uncertainty`, …, `cycles`, the steady
+/// window and the notes).
+pub fn metrics_json(m: &Metrics) -> serde_json::Map<String, serde_json::Value> {
+    use serde_json::{json, Value};
+    let mut o = serde_json::Map::new();
+    for (k, e) in m.entries() {
+        match e {
+            Some(e) => {
+                o.insert(k.to_string(), json!(e.value));
+                o.insert(format!("{k}_uncertainty"), json!(e.uncertainty));
+            }
+            None => {
+                o.insert(k.to_string(), Value::Null);
+            }
+        }
+    }
+    o.insert("cycles".into(), json!(m.cycles));
+    o.insert("steady_from_s".into(), json!(m.steady_from_s));
+    o.insert("steady_to_s".into(), json!(m.steady_to_s));
+    o.insert("notes".into(), json!(m.notes));
+    o
+}

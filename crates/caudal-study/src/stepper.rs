@@ -222,7 +222,8 @@ impl Stepper {
             self.sim.advance_to(boundary)?;
             self.rebuild(ls)?;
         }
-        self.sim.advance_to((end - self.base[0]).max(self.sim.time()))?;
+        self.sim
+            .advance_to((end - self.base[0]).max(self.sim.time()))?;
         Ok(())
     }
 

@@ -866,7 +866,9 @@ pub fn sweep_with(
     }
     match folder {
         Some(f) => {
-            let mut f = f.into_inner().map_err(|_| StudyError::field("--out", "", "a results folder no thread left half-written"))?;
+            let mut f = f.into_inner().map_err(|_| {
+                StudyError::field("--out", "", "a results folder no thread left half-written")
+            })?;
             for r in &new_rows {
                 f.seen.insert(r.case);
             }

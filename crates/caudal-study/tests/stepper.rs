@@ -9,8 +9,12 @@ use caudal_study::{run_robot, Case};
 use std::path::Path;
 
 fn robot(name: &str) -> caudal_robots::Robot {
-    load_robot(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots").join(name))
-        .expect("bundled robot")
+    load_robot(
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../robots")
+            .join(name),
+    )
+    .expect("bundled robot")
 }
 
 /// Stepped at a 20 Hz control rate without steering, the head ends where one run of the
@@ -54,7 +58,10 @@ fn opposite_biases_set_between_steps_turn_opposite_ways() {
         s.state().expect("state").yaw_rad
     };
     let (p, m, z) = (yaw(15.0), yaw(-15.0), yaw(0.0));
-    assert!((p - z).abs() > 0.05, "a 15° bias turns the robot: {p} vs {z} rad");
+    assert!(
+        (p - z).abs() > 0.05,
+        "a 15° bias turns the robot: {p} vs {z} rad"
+    );
     assert!(
         ((p - z) + (m - z)).abs() < 0.02 * (p - z).abs(),
         "mirror: {p} and {m} about {z} rad"
@@ -86,7 +93,10 @@ fn the_slider_moves_between_strokes_and_the_swim_carries_on() {
     let dx = (after.x_m - before.x_m).abs();
     assert!(dx < 0.05, "no jump in position across the rebuild: {dx} m");
     assert!(s.set_free_length(hi + 1.0).is_err());
-    let e = s.set_free_length(f64::NAN).expect_err("NaN refused").to_string();
+    let e = s
+        .set_free_length(f64::NAN)
+        .expect_err("NaN refused")
+        .to_string();
     assert!(e.contains("free_length_m"), "{e}");
     s.reset().expect("reset");
     assert_eq!(s.state().expect("state").free_length_m, Some(start));
@@ -99,5 +109,8 @@ fn a_free_length_needs_a_stiffness_fish() {
     let r = robot("tadpole-n3.toml");
     let mut s = Stepper::new(&r, &Case::with_gait(r.gait().clone())).expect("stepper");
     let e = s.set_free_length(0.01).expect_err("no slider").to_string();
-    assert!(e.contains("free_length_m") && e.contains("stiffness-fish"), "{e}");
+    assert!(
+        e.contains("free_length_m") && e.contains("stiffness-fish"),
+        "{e}"
+    );
 }

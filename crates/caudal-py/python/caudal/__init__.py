@@ -18,7 +18,17 @@ from typing import Any, Dict, List, Optional, Tuple, Union
 
 from . import _caudal
 
-__all__ = ["InputError", "Robot", "SimulationResult", "Simulator", "Study", "sweep"]
+__all__ = [
+    "InputError",
+    "Robot",
+    "SimulationResult",
+    "Simulator",
+    "Study",
+    "sweep",
+    "optimize",
+    "identify",
+    "analyze",
+]
 __version__ = "0.1.0"
 
 InputError = _caudal.InputError
@@ -322,6 +332,7 @@ class Simulator:
 
 
 from ._sweep import Study, sweep  # noqa: E402
+from ._reports import analyze, identify, optimize  # noqa: E402
 
 try:  # Gymnasium environments under caudal/ ids, when gymnasium is installed.
     import gymnasium as _gym  # noqa: F401

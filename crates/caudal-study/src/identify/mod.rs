@@ -30,6 +30,7 @@ mod data;
 mod error;
 mod objective;
 mod quantity;
+mod report;
 mod search;
 mod spec;
 mod synthetic;
@@ -38,6 +39,7 @@ pub use data::{read_measurement, read_recording_as, write_measurement, Series};
 pub use error::IdentifyError;
 pub use objective::{Evaluation, Problem, Progress};
 pub use quantity::{parse_assignments, with_coefficients, Coefficient, Quantity};
+pub use report::{identify_json, write_identify_outputs};
 pub use search::{grid_search, identify, nelder_mead, Fit, Method, Surface, MAX_GRID_POINTS};
 pub use spec::{
     CaseSpec, Identification, IdentificationFile, NelderMeadSpec, Parameter, RangeSpec, Start,
