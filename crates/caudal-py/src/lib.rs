@@ -66,8 +66,9 @@ const BUNDLED: [(&str, &str); 8] = [
     ),
 ];
 
-/// Columns of the time series: (name with unit, values).
-type Columns = Vec<(String, Vec<f64>)>;
+/// Columns of the time series: (name with unit, values as a numpy array that owns the
+/// engine's buffer: handed over, not copied).
+type Columns<'py> = Vec<(String, Bound<'py, numpy::PyArray1<f64>>)>;
 
 #[pymethods]
 impl Robot {
@@ -177,9 +178,9 @@ impl Robot {
         duration_s=None, current_m_s=None, thrust_test=false, servo_model=false, gait=None,
         mode=None, gamma_m=None, delta_l_m=None, rtol=None, atol=None, samples_per_cycle=None))]
     #[allow(clippy::too_many_arguments)]
-    fn simulate(
+    fn simulate<'py>(
         &self,
-        py: Python<'_>,
+        py: Python<'py>,
         amplitude_deg: Option<f64>,
         frequency_hz: Option<f64>,
         phase_lag_deg: Option<f64>,
@@ -195,7 +196,7 @@ impl Robot {
         rtol: Option<f64>,
         atol: Option<f64>,
         samples_per_cycle: Option<usize>,
-    ) -> PyResult<(String, Columns)> {
+    ) -> PyResult<(String, Columns<'py>)> {
         let opts = SimulateOptions {
             amplitude_deg,
             frequency_hz,
@@ -229,7 +230,7 @@ impl Robot {
         let cols = simulate::table(&sim.output)
             .columns
             .into_iter()
-            .map(|c| (c.name, c.values))
+            .map(|c| (c.name, numpy::PyArray1::from_vec(py, c.values)))
             .collect();
         Ok((json, cols))
     }

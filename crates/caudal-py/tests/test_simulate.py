@@ -145,3 +145,12 @@ def test_threads_overlap_gil_released(robot):
 def test_help_has_units():
     doc = caudal.Robot.simulate.__doc__
     assert "Hz" in doc and "degrees" in doc
+
+
+def test_timeseries_shares_the_engine_buffers(result):
+    """Zero-copy: the DataFrame's columns are the arrays the engine filled, handed over."""
+    np = pytest.importorskip("numpy")
+    pytest.importorskip("pandas")
+    ts = result.timeseries
+    name, arr = result._columns[0]
+    assert np.shares_memory(ts[name].to_numpy(), arr)

@@ -47,7 +47,7 @@ class SimulationResult:
 
     __slots__ = ("summary", "_columns", "_timeseries")
 
-    def __init__(self, summary: Dict[str, Any], columns: List[Tuple[str, List[float]]]):
+    def __init__(self, summary: Dict[str, Any], columns: List[Tuple[str, Any]]):
         self.summary: Dict[str, Any] = summary
         self._columns = columns
         self._timeseries: Any = None
@@ -64,13 +64,14 @@ class SimulationResult:
         if self._timeseries is None:
             import numpy as np
 
+            # The engine's buffers, handed over without a copy (float64 numpy arrays).
             arrays = {name: np.asarray(values, dtype=np.float64) for name, values in self._columns}
             try:
                 import pandas as pd
             except ImportError:
                 self._timeseries = arrays
             else:
-                self._timeseries = pd.DataFrame(arrays)
+                self._timeseries = pd.DataFrame(arrays, copy=False)
         return self._timeseries
 
     def __repr__(self) -> str:
