@@ -15,7 +15,7 @@
 use crate::case::Case;
 use crate::error::StudyError;
 use caudal_core::{Actuator, Command, Gait, Observation, SimOptions, Simulator, Transmission};
-use caudal_robots::{BuildOptions, FishFile, Robot, RobotError};
+use caudal_robots::{BuildOptions, FishFile, GaitSpec, Robot, RobotError};
 
 /// What the sensors (and the twin) read at one instant.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -72,6 +72,10 @@ pub struct Stepper {
     /// The stiffness fish's free length now and the one asked for.
     free_length: Option<f64>,
     pending_free_length: Option<f64>,
+    /// The gait as steered (a rebuild starts from it).
+    gait_now: GaitSpec,
+    /// Stroke phase (in cycles) `p_ref` at local time `t_ref`: `p(t) = p_ref + f (t − t_ref)`.
+    phase_ref: (f64, f64),
 }
 
 impl std::fmt::Debug for Stepper {
@@ -135,6 +139,8 @@ impl Stepper {
             base: [0.0; 3],
             free_length,
             pending_free_length: None,
+            gait_now: case.gait.clone(),
+            phase_ref: (0.0, 0.0),
         })
     }
 
@@ -180,9 +186,23 @@ impl Stepper {
     /// the gait filters its inputs (the CPG of eq. 3.1). The message of a refused command
     /// names its field and range.
     pub fn steer(&mut self, command: &Command) -> Result<(), StudyError> {
+        let t = self.sim.time();
+        let phase = self.phase(t);
         self.sim
             .steer(command)
-            .map_err(|e| StudyError::field(command.name(), "", e.to_string()))
+            .map_err(|e| StudyError::field(command.name(), "", e.to_string()))?;
+        if let Command::Frequency(f) = command {
+            // The gait carries its phase on (e.g. `Stroke::steer`); so does the record here.
+            self.phase_ref = (t, phase);
+            self.gait_now.frequency_hz = *f;
+        }
+        Ok(())
+    }
+
+    /// Stroke phase in cycles at local time `t`.
+    fn phase(&self, t: f64) -> f64 {
+        let (t_ref, p_ref) = self.phase_ref;
+        p_ref + self.gait_now.frequency_hz * (t - t_ref)
     }
 
     /// The stiffness fish: move the slider to free length `ls` (m) at the next beat-period
@@ -213,9 +233,11 @@ impl Stepper {
         }
         let end = self.time() + dt;
         while let Some(ls) = self.pending_free_length {
-            // The next boundary of the current model's strokes (its stroke starts at t = 0).
-            let period = self.period();
-            let boundary = ((self.sim.time() / period - 1e-9).floor() + 1.0) * period;
+            // The next stroke boundary: the first time at or after now of a whole phase.
+            let now = self.sim.time();
+            let (t_ref, p_ref) = self.phase_ref;
+            let next = (self.phase(now) - 1e-9).floor() + 1.0;
+            let boundary = (t_ref + (next - p_ref) / self.gait_now.frequency_hz).max(now);
             if self.base[0] + boundary > end + 1e-12 {
                 break;
             }
@@ -235,7 +257,11 @@ impl Stepper {
         let mut fish = fish.clone();
         fish.spring.free_length_m = ls;
         let robot = Robot::new(fish);
-        let m = robot.build(&options(&self.case))?;
+        let case = Case {
+            gait: self.gait_now.clone(),
+            ..self.case.clone()
+        };
+        let m = robot.build(&options(&case))?;
         let (q, v) = {
             let (q, v) = self.sim.final_state();
             (q.to_vec(), v.to_vec())
@@ -253,6 +279,7 @@ impl Stepper {
         self.opt = opt;
         self.free_length = Some(ls);
         self.pending_free_length = None;
+        self.phase_ref = (0.0, 0.0);
         Ok(())
     }
 

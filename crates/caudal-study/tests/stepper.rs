@@ -114,3 +114,36 @@ fn a_free_length_needs_a_stiffness_fish() {
         "{e}"
     );
 }
+
+/// The driven joint's angle is prescribed by the stroke alone: after a frequency change and a
+/// slider move (a rebuild at the next stroke boundary), it is the angle of a fish whose slider
+/// never moved.
+#[test]
+fn a_rebuild_after_a_frequency_change_continues_the_stroke() {
+    let r = robot("stiffness-fish.toml");
+    let case = Case::with_gait(r.gait().clone());
+    let (mut a, mut b) = (
+        Stepper::new(&r, &case).expect("stepper"),
+        Stepper::new(&r, &case).expect("stepper"),
+    );
+    let (lo, hi) = a.free_length_range().expect("a slider");
+    for s in [&mut a, &mut b] {
+        s.advance(0.3).expect("advance");
+        s.steer(&Command::Frequency(2.7)).expect("frequency");
+        s.advance(0.1).expect("advance");
+    }
+    a.set_free_length(0.5 * (lo + hi)).expect("in range");
+    for k in 0..20 {
+        a.advance(0.05).expect("advance");
+        b.advance(0.05).expect("advance");
+        let (sa, sb) = (a.state().expect("a"), b.state().expect("b"));
+        assert!((sa.t_s - sb.t_s).abs() < 1e-12);
+        assert!(
+            (sa.joint_angle_rad[0] - sb.joint_angle_rad[0]).abs() < 1e-9,
+            "step {k}: θ₁ {} vs {}",
+            sa.joint_angle_rad[0],
+            sb.joint_angle_rad[0]
+        );
+    }
+    assert_eq!(a.state().expect("a").free_length_m, Some(0.5 * (lo + hi)));
+}
