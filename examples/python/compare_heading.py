@@ -11,7 +11,7 @@ Run from the project root after training::
     python examples/python/compare_heading.py --policy out/heading-policy/policy.json
 
 Metrics (heading ψ = the head's yaw relative to the start; ψ̄ = ψ averaged over one tail beat,
-centred, which removes the head's ±5° sway at 1.7 Hz):
+centred, which removes the head's ±3.6° sway at 1.7 Hz):
 
 - ``t_turn_s``: first time ψ̄ is within 5° of the target (``t_turn_instant_s``: the same for ψ).
 - ``overshoot_deg``: the largest ψ̄ − target over the run (degrees past the target in the
@@ -127,7 +127,7 @@ def main(argv=None) -> int:
     if args.reference_bias != best_b:
         runs[f"constant bias {s * args.reference_bias:+g}°"] = consts[args.reference_bias]
 
-    public = lambda d: {k: v for k, v in d.items() if not k.startswith("_")}  # noqa: E731
+    public = lambda d: {k: (round(v, 6) if isinstance(v, float) else v) for k, v in d.items() if not k.startswith("_")}  # noqa: E731
     result = {
         "target_deg": args.target_deg,
         "duration_s": args.duration_s,
@@ -136,7 +136,7 @@ def main(argv=None) -> int:
         "hold_window_s": args.hold_s,
         "policy": str(args.policy),
         "best_constant_bias_deg": best_b,
-        "constant_vs_cli_max_heading_diff_deg": check,
+        "constant_vs_cli_max_heading_diff_deg": round(check, 6),
         "controllers": {k: public(v) for k, v in runs.items()},
         "constant_bias_grid": {f"{b:g}": public(v) for b, v in consts.items()},
     }

@@ -8,7 +8,7 @@ deterministic), fitness = mean episode return. CPU only; ``--workers`` processes
 
 Run from the project root (the venv with caudal, gymnasium, cma, matplotlib)::
 
-    python examples/python/train_heading.py                 # about 3 minutes on 2 cores
+    python examples/python/train_heading.py                 # about 4 minutes on 2 cores
     python examples/python/train_heading.py --smoke --out /tmp/h   # a few seconds (CI)
 
 Writes to ``--out`` (default ``out/heading-policy``): ``policy.json`` (weights and the env
@@ -243,7 +243,8 @@ def plot_curve(curve, ref: float, path: Path, args) -> None:
     ax.set_ylim(lo - 0.3 * (hi - lo + 1e-9), hi + 0.15 * (hi - lo + 1e-9))
     ax.set_xlabel("generation")
     ax.set_ylabel("mean episode return")
-    ax.set_title(f"CMA-ES, TadpoleHeading-v0: popsize {args.popsize}, {args.episodes} × {args.episode_s:g} s episodes", fontsize=9)
+    tg = ", ".join(f"{t:+g}°" for t in TARGETS_DEG[: args.episodes])
+    ax.set_title(f"CMA-ES on TadpoleHeading-v0: popsize {args.popsize}, {args.episode_s:g} s episodes to {tg}", fontsize=9)
     ax.legend(fontsize=8, loc="lower right")
     ax.grid(alpha=0.3)
     fig.tight_layout()
