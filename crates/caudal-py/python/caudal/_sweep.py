@@ -77,11 +77,15 @@ def _ticker(progress: Progress, total_hint: int) -> Tuple[Callable[[int, int], N
     except ImportError:
         last = [-1]
 
+        tty = sys.stderr.isatty()
+
         def tick(done: int, total: int) -> None:
             pct = 100 * done // max(total, 1)
             if pct != last[0] and (pct % 10 == 0 or done == total):
                 last[0] = pct
-                print(f"\rcases {done}/{total} ({pct}%)", end="\n" if done == total else "", file=sys.stderr)
+                # A terminal gets one line rewritten; a log gets a line per step.
+                end = "\n" if (done == total or not tty) else ""
+                print(f"{chr(13) if tty else ''}cases {done}/{total} ({pct}%)", end=end, file=sys.stderr)
 
         return tick, lambda: None
     bar = tqdm(total=total_hint, unit="case")
