@@ -624,10 +624,7 @@ mod tests {
     fn the_console_shows_setpoints_stats_and_servos() {
         let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/tadpole-n3.toml");
         let robot = caudal_robots::load_robot(std::path::Path::new(root)).expect("loads");
-        let file = robot
-            .get::<caudal_robots::RobotFile>()
-            .expect("chain")
-            .clone();
+        let file = caudal_robots::ServoJoints::of(&robot).expect("chain");
         let mut sp = GaitSetpoint::for_chain(&file, robot.gait());
         sp.apply(Action::FrequencyUp);
         sp.apply(Action::TurnLeft);

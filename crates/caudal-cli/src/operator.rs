@@ -19,8 +19,7 @@
 use crate::UserError;
 use anyhow::{Context, Result};
 use caudal_core::{Command, Gait};
-use caudal_robots::spec::LinkRole;
-use caudal_robots::{GaitSpec, RobotFile};
+use caudal_robots::{GaitSpec, ServoJoint, ServoJoints};
 use caudal_runtime::bus::ServoFeedback;
 use std::collections::VecDeque;
 use std::io::Write;
@@ -245,17 +244,18 @@ fn stepped(v: f64, step: f64, lo: f64, hi: f64) -> Option<f64> {
 }
 
 impl GaitSetpoint {
-    /// The setpoints of a chain robot (the tadpole) running `gait`, within the file's bounds.
-    pub fn for_chain(file: &RobotFile, gait: &GaitSpec) -> Self {
-        let range = |r: LinkRole| {
-            file.links
+    /// The setpoints of a robot with servo joints (the tadpole's chain, the rigid-tail
+    /// fish) running `gait`, within the file's bounds.
+    pub fn for_chain(file: &ServoJoints, gait: &GaitSpec) -> Self {
+        let range = |keep: fn(&ServoJoint) -> bool| {
+            file.joints
                 .iter()
-                .filter(|l| l.role == r)
-                .map(|l| l.range_deg.to_radians())
+                .filter(|j| keep(j))
+                .map(|j| j.range_rad)
                 .fold(f64::INFINITY, f64::min)
         };
-        let amp_range = range(LinkRole::Undulate);
-        let bias_range = range(LinkRole::Bias);
+        let amp_range = range(|j| j.undulates);
+        let bias_range = range(|j| j.holds_bias);
         let amplitude = gait.amplitude_deg.to_radians();
         let bias = gait.bias_deg.to_radians();
         let bias_max = if bias_range.is_finite() {
@@ -735,10 +735,10 @@ impl Session {
         })
     }
 
-    /// The session of a chain robot (the tadpole) running the file's gait.
+    /// The session of a robot with servo joints running the file's gait.
     pub fn for_chain(
         a: &OperatorArgs,
-        file: &RobotFile,
+        file: &ServoJoints,
         robot: &caudal_robots::Robot,
         target: &str,
         duration_s: f64,
@@ -930,7 +930,7 @@ mod tests {
     fn tadpole() -> GaitSetpoint {
         let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/tadpole-n3.toml");
         let robot = caudal_robots::load_robot(Path::new(root)).expect("loads");
-        let file = robot.get::<RobotFile>().expect("chain").clone();
+        let file = caudal_robots::ServoJoints::of(&robot).expect("chain");
         GaitSetpoint::for_chain(&file, robot.gait())
     }
 

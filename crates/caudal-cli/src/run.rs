@@ -22,7 +22,7 @@ use crate::UserError;
 use anyhow::{Context, Result};
 use caudal_core::{Command, Gait, JointCommand, Simulator};
 use caudal_robots::spec::JointModel;
-use caudal_robots::{load_robot, BuildOptions, GaitKind, RobotFile};
+use caudal_robots::{load_robot, BuildOptions, GaitKind, ServoJoints};
 use caudal_runtime::bus::{ServoBus, ServoFeedback};
 use caudal_runtime::dynamixel::DynamixelBus;
 use std::io::Write;
@@ -117,11 +117,11 @@ struct Limits {
     speed: f64,
 }
 
-fn chain_file(path: &Path) -> Result<(caudal_robots::Robot, RobotFile)> {
+fn chain_file(path: &Path) -> Result<(caudal_robots::Robot, ServoJoints)> {
     let robot = load_robot(path).map_err(|e| UserError(e.to_string()))?;
-    let file = robot.get::<RobotFile>().cloned().ok_or_else(|| {
+    let file = ServoJoints::of(&robot).ok_or_else(|| {
         UserError(format!(
-            "{}: caudal run drives chain robots (the tadpole) and the five-bar fish; '{}' is another kind",
+            "{}: caudal run drives robots with servo joints (the tadpole, the rigid-tail fish) and the five-bar fish; '{}' is another kind",
             path.display(),
             robot.name()
         ))
@@ -153,7 +153,7 @@ impl Twin {
             })
             .map_err(|e| UserError(e.to_string()))?;
         let bodies = m.actuators.iter().map(|a| a.body).collect();
-        let file = robot.get::<RobotFile>().context("a chain robot")?;
+        let file = ServoJoints::of(robot).context("a robot with servo joints")?;
         let mut sim = Simulator::new(m.dynamics, m.gait, m.actuators)?;
         sim.reset(&m.q0, &m.v0, &m.sim)?;
         sim.set_stop_time(None);
@@ -575,11 +575,7 @@ pub fn run(a: Args) -> Result<()> {
         caudal_robots::load_sensors(&a.robot).map_err(|e| UserError(e.to_string()))?;
     let (robot, file) = chain_file(&a.robot)?;
     let limits = Limits {
-        range: file
-            .links
-            .iter()
-            .map(|l| l.range_deg.to_radians())
-            .collect(),
+        range: file.ranges(),
         speed: file.servo.no_load_speed_rpm * std::f64::consts::TAU / 60.0,
     };
     let n = limits.range.len();
@@ -813,7 +809,7 @@ pub fn virtual_bus(a: VirtualArgs) -> Result<()> {
     let n = if crate::run_fish::FishDrive::of(&any).is_some() {
         2 // the five-bar's servos A and B
     } else {
-        chain_file(&a.robot)?.1.links.len()
+        chain_file(&a.robot)?.1.len()
     };
     let ids: Vec<u8> = (1..=n as u8).collect();
     let handle = caudal_runtime::virtual_bus::VirtualBus::spawn(ids, Default::default())

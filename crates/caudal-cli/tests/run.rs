@@ -211,3 +211,42 @@ fn ctrl_c_stops_a_bus_run_with_the_torque_off_and_the_data_kept() {
         .count();
     assert_eq!(rows as u64, sent + 1, "header plus one row per cycle");
 }
+
+/// The rigid-tail fish (one servo joint that undulates and holds the bias) runs like the
+/// tadpole: one goal per cycle to its twin, telemetry `caudal analyze` reads, a forward swim.
+#[test]
+fn the_rigid_tail_fish_runs_on_its_twin() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("rigid");
+    let j = json(
+        &caudal()
+            .args([
+                "run",
+                "robots/rigid-tail-fish.toml",
+                "--duration-s",
+                "4",
+                "--json",
+                "--out",
+            ])
+            .arg(&out)
+            .output()
+            .expect("runs"),
+    );
+    assert_eq!(j["commands_sent"], 400, "{j}");
+    let header = std::fs::read_to_string(out.join("joints.csv")).expect("reads");
+    let first = header.lines().next().unwrap_or_default().to_string();
+    assert!(
+        first.contains("_1") && !first.contains("_2"),
+        "one joint: {first}"
+    );
+    let a = json(
+        &caudal()
+            .arg("analyze")
+            .arg(&out)
+            .arg("--json")
+            .output()
+            .expect("analyzes"),
+    );
+    let v = a["speed_m_s"].as_f64().expect("a speed");
+    assert!(v > 0.0, "it swims forward: {a}");
+}

@@ -29,6 +29,7 @@ pub mod model;
 pub mod rigid_tail;
 pub mod robot;
 pub mod sensors;
+pub mod servo_joints;
 pub mod spec;
 
 pub use bistable::BistableFile;
@@ -40,4 +41,5 @@ pub use model::{BuildOptions, RobotModel};
 pub use rigid_tail::RigidTailFile;
 pub use robot::{load_robot, robot_from_table, KindFile, Robot, RobotKind};
 pub use sensors::{load_sensors, SensorsSpec};
+pub use servo_joints::{ServoJoint, ServoJoints};
 pub use spec::{load, parse, RobotFile};

@@ -11,7 +11,7 @@ use crate::gait::{GaitKind, GaitSpec};
 use crate::model::{BuildOptions, RobotModel};
 use crate::spec::{FinSpec, FluidSpec, ServoSpec, SimulationSpec};
 use caudal_core::hydro::{drag_factor, strip_added_mass};
-use caudal_core::{Actuator, BodyFluid, Cpg, CpgParams, Transmission};
+use caudal_core::{Actuator, BodyFluid, Cpg, CpgParams, Direct, Gait, Transmission};
 use serde::Deserialize;
 
 /// A rigid-tail fish file (`kind = "rigid-tail-fish"`).
@@ -68,6 +68,8 @@ pub struct RigidTailLink {
 }
 
 const CPG_ONLY: &str = "cpg (the rigid-tail fish beats one joint)";
+const CPG_OR_DIRECT: &str =
+    "cpg (the rigid-tail fish beats one joint) or direct (its joint follows targets)";
 
 impl RigidTailFile {
     /// Robot mass, kg.
@@ -108,7 +110,8 @@ impl RigidTailFile {
     /// Build the engine model.
     pub fn build(&self, opt: &BuildOptions) -> Result<RobotModel, RobotError> {
         let g = &opt.gait;
-        check_gait(g, &[GaitKind::Cpg], CPG_ONLY)?;
+        // Direct: joint targets set between steps (the runtime's twin, Python's `gait="direct"`).
+        check_gait(g, &[GaitKind::Cpg, GaitKind::Direct], CPG_OR_DIRECT)?;
         let servo = servo_of(&self.servo, g)?;
         let (amp, bias) = (g.amplitude_deg.to_radians(), g.bias_deg.to_radians());
         if amp + bias.abs() > self.tail.range_deg.to_radians() + 1e-12 {
@@ -146,15 +149,23 @@ impl RigidTailFile {
         let fin_first_body = chain.len();
         let fin_loads = self.fin.builder().attach(&mut chain, rho, g.frequency_hz);
         let dynamics = assemble(chain.into_bodies(), opt, &self.fluid, Vec::new(), fin_loads)?;
-        let gait = Cpg::new(CpgParams {
-            frequency: g.frequency_hz,
-            amplitude: vec![amp],
-            bias: vec![bias],
-            phase_lag: g.phase_lag_deg.to_radians(),
-            coupling: g.coupling_per_s,
-            lambda_amplitude: g.lambda_amplitude_per_s,
-            lambda_bias: g.lambda_bias_per_s,
-        });
+        let reach = vec![self.tail.range_deg.to_radians()];
+        let gait: Box<dyn Gait> = if g.kind == GaitKind::Direct {
+            Box::new(
+                Direct::new(vec![bias], g.lambda_bias_per_s, 1.0 / g.frequency_hz)
+                    .with_limits(reach),
+            )
+        } else {
+            Box::new(Cpg::new(CpgParams {
+                frequency: g.frequency_hz,
+                amplitude: vec![amp],
+                bias: vec![bias],
+                phase_lag: g.phase_lag_deg.to_radians(),
+                coupling: g.coupling_per_s,
+                lambda_amplitude: g.lambda_amplitude_per_s,
+                lambda_bias: g.lambda_bias_per_s,
+            }))
+        };
         let nd = dynamics.ndof();
         let mut sim = self.simulation.options();
         if joint_model == crate::spec::JointModel::Servo {
@@ -163,7 +174,7 @@ impl RigidTailFile {
         }
         Ok(RobotModel {
             dynamics,
-            gait: Box::new(gait),
+            gait,
             actuators: vec![Actuator {
                 body: link,
                 servo,

@@ -114,3 +114,39 @@ fn rigid_tail_fish_in_vacuum_keeps_its_mass_centre() {
     let p = sim.dynamics().linear_momentum();
     assert!(p[0].abs().max(p[1].abs()) < 1e-6, "momentum {p:?}");
 }
+
+/// Built with the direct gait (the runtime's twin), the tail joint settles on a target set
+/// between steps, and a target past the joint's range is refused, naming the range.
+#[test]
+fn the_direct_gait_holds_the_tail_on_its_target_within_the_range() {
+    let r = robot();
+    let mut g = r.gait().clone();
+    g.kind = caudal_robots::GaitKind::Direct;
+    let m = r
+        .build(&BuildOptions {
+            gait: g,
+            thrust_test: false,
+            current_m_s: None,
+            joint_model: None,
+        })
+        .expect("builds with a direct gait");
+    let body = m.actuators[0].body;
+    let range = r
+        .get::<RigidTailFile>()
+        .expect("rigid tail")
+        .tail
+        .range_deg
+        .to_radians();
+    let mut sim = Simulator::new(m.dynamics, m.gait, m.actuators).expect("sim");
+    sim.reset(&m.q0, &m.v0, &m.sim).expect("reset");
+    sim.steer(&caudal_core::Command::JointTargets(vec![0.3]))
+        .expect("targets");
+    sim.advance_to(3.0).expect("advance");
+    let th = sim.observation().expect("obs").joint_angle(body);
+    assert!((th - 0.3).abs() < 0.02, "θ = {th} rad, expected 0.3");
+    let e = sim
+        .steer(&caudal_core::Command::JointTargets(vec![2.0 * range]))
+        .expect_err("past the range")
+        .to_string();
+    assert!(e.contains("60"), "{e}");
+}
