@@ -498,3 +498,62 @@ fn a_script_toggles_the_bistable_fish_on_a_beat_boundary() {
         assert_eq!(*cells.last().expect("mode"), want, "t = {t}");
     }
 }
+
+/// The stiffness fish on a virtual Dynamixel bus: its two five-bar servos get one goal each
+/// per cycle in one sync write, answer every sync read, and their measured angles follow
+/// the goals (the virtual servo's first-order lag).
+#[test]
+fn the_stiffness_fish_drives_its_two_servos_on_a_virtual_bus() {
+    let bus = caudal_runtime::virtual_bus::VirtualBus::spawn(vec![1, 2], Default::default())
+        .expect("virtual bus");
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("fish-bus");
+    let j = json(
+        &caudal()
+            .args([
+                "run",
+                "robots/stiffness-fish.toml",
+                "--robot",
+                "dynamixel",
+                "--port",
+            ])
+            .arg(bus.path())
+            .args([
+                "--duration-s",
+                "2",
+                "--bus-timeout-ms",
+                "500",
+                "--json",
+                "--out",
+            ])
+            .arg(&out)
+            .output()
+            .expect("runs"),
+    );
+    assert_eq!(j["commands_sent"], 200, "{j}");
+    assert_eq!(j["commands_unreachable"], 0, "{j}");
+    let stats = bus.stop();
+    assert!(stats.packets_received >= 400, "{stats:?}");
+    assert!(stats.packets_answered >= 400, "{stats:?}");
+    assert_eq!(stats.bad_packets, 0, "{stats:?}");
+    let (head, rows) = csv(&out.join("joints.csv"));
+    for k in [1, 2] {
+        let (c, m) = (
+            col(&head, &format!("command_{k}_deg")),
+            col(&head, &format!("measured_{k}_deg")),
+        );
+        // After the first half second the servo tracks its goal within the lag of a
+        // 2 Hz stroke.
+        let worst = rows[50..]
+            .iter()
+            .map(|r| (r[c] - r[m]).abs())
+            .fold(0.0, f64::max);
+        let swing = rows.iter().map(|r| r[c]).fold(f64::MIN, f64::max)
+            - rows.iter().map(|r| r[c]).fold(f64::MAX, f64::min);
+        assert!(swing > 10.0, "servo {k} swings: {swing}°");
+        assert!(
+            worst < 0.5 * swing,
+            "servo {k} follows: worst {worst}° of {swing}°"
+        );
+    }
+}
