@@ -87,11 +87,7 @@ pub fn identify(
         if let Some(dir) = &out {
             ident::write_identify_outputs(dir, &problem, &fit, &result)?;
         }
-        let unit = match problem.id.quantity.unit() {
-            "m/s" => "m_s",
-            u => u,
-        };
-        let rmse_col = format!("mean_rmse_{unit}");
+        let rmse_col = ident::rmse_column(&problem);
         let names: Vec<&str> = fit.coefficients.iter().map(|c| c.name()).collect();
         let surface = fit
             .surface

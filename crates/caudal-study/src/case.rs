@@ -106,7 +106,8 @@ pub fn run_robot(robot: &Robot, case: &Case) -> Result<CaseOutput, StudyError> {
     run_model(m, case, 0.5 * robot.head_length(), probe)
 }
 
-fn options(case: &Case) -> BuildOptions {
+/// The build options of a case.
+pub(crate) fn options(case: &Case) -> BuildOptions {
     BuildOptions {
         gait: case.gait.clone(),
         thrust_test: case.thrust_test,
@@ -115,16 +116,12 @@ fn options(case: &Case) -> BuildOptions {
     }
 }
 
-fn run_model(
-    m: RobotModel,
+/// The model's simulation settings with the case's tolerances and sampling.
+pub(crate) fn sim_options(
+    model_sim: &caudal_core::SimOptions,
     case: &Case,
-    head_half_length: f64,
-    probe: Option<StaticPowerProbe>,
-) -> Result<CaseOutput, StudyError> {
-    let mut opt = m.sim.clone();
-    if let Some(d) = case.duration_s {
-        opt.duration = d;
-    }
+) -> caudal_core::SimOptions {
+    let mut opt = model_sim.clone();
     if let Some(r) = case.rtol {
         opt.rtol = r;
     }
@@ -133,6 +130,19 @@ fn run_model(
     }
     if let Some(s) = case.samples_per_cycle {
         opt.samples_per_cycle = s;
+    }
+    opt
+}
+
+fn run_model(
+    m: RobotModel,
+    case: &Case,
+    head_half_length: f64,
+    probe: Option<StaticPowerProbe>,
+) -> Result<CaseOutput, StudyError> {
+    let mut opt = sim_options(&m.sim, case);
+    if let Some(d) = case.duration_s {
+        opt.duration = d;
     }
     let period = 1.0 / case.gait.frequency_hz;
     // A run shorter than the periods a steady summary needs still reports what it averaged,

@@ -12,10 +12,10 @@
 //! [`crate::modulation::run_protocol`] does between phases. Time, work and electrical energy
 //! run on across rebuilds.
 
-use crate::case::Case;
+use crate::case::{options, sim_options, Case};
 use crate::error::StudyError;
-use caudal_core::{Actuator, Command, Gait, Observation, SimOptions, Simulator, Transmission};
-use caudal_robots::{BuildOptions, FishFile, GaitSpec, Robot, RobotError};
+use caudal_core::{Actuator, Command, Gait, Observation, Simulator, Transmission};
+use caudal_robots::{FishFile, GaitSpec, Robot, RobotError};
 
 /// What the sensors (and the twin) read at one instant.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -58,9 +58,6 @@ pub struct Stepper {
     robot: Robot,
     case: Case,
     sim: Simulator<Box<dyn Gait>>,
-    opt: SimOptions,
-    q0: Vec<f64>,
-    v0: Vec<f64>,
     /// Names of the actuated joints' bodies.
     joints: Vec<String>,
     /// The actuated joints (the engine's, kept to read the sensors).
@@ -87,29 +84,6 @@ impl std::fmt::Debug for Stepper {
     }
 }
 
-fn options(case: &Case) -> BuildOptions {
-    BuildOptions {
-        gait: case.gait.clone(),
-        thrust_test: case.thrust_test,
-        current_m_s: case.current_m_s,
-        joint_model: case.joint_model,
-    }
-}
-
-fn sim_options(model_sim: &SimOptions, case: &Case) -> SimOptions {
-    let mut opt = model_sim.clone();
-    if let Some(r) = case.rtol {
-        opt.rtol = r;
-    }
-    if let Some(a) = case.atol {
-        opt.atol = a;
-    }
-    if let Some(s) = case.samples_per_cycle {
-        opt.samples_per_cycle = s;
-    }
-    opt
-}
-
 impl Stepper {
     /// Build the robot's engine for `case` (its gait, current, joint model and tolerances;
     /// `duration_s` is not used: the caller advances as far as it likes) at the start state.
@@ -130,9 +104,6 @@ impl Stepper {
             robot: robot.clone(),
             case: case.clone(),
             sim,
-            opt,
-            q0: m.q0,
-            v0: m.v0,
             joints,
             mass: m.mass,
             body_length: m.body_length,
@@ -276,7 +247,6 @@ impl Stepper {
             *b += c;
         }
         self.sim = sim;
-        self.opt = opt;
         self.free_length = Some(ls);
         self.pending_free_length = None;
         self.phase_ref = (0.0, 0.0);
@@ -289,11 +259,6 @@ impl Stepper {
         let free_length = self.free_length;
         let o = self.sim.observation()?;
         Ok(read(&o, &self.actuators, base, free_length))
-    }
-
-    /// The initial coordinates and velocities of the robot file's model.
-    pub fn initial_state(&self) -> (&[f64], &[f64]) {
-        (&self.q0, &self.v0)
     }
 
     /// The engine's solver statistics since the last rebuild.

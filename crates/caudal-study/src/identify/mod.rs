@@ -39,7 +39,7 @@ pub use data::{read_measurement, read_recording_as, write_measurement, Series};
 pub use error::IdentifyError;
 pub use objective::{Evaluation, Problem, Progress};
 pub use quantity::{parse_assignments, with_coefficients, Coefficient, Quantity};
-pub use report::{identify_json, write_identify_outputs};
+pub use report::{identify_json, rmse_column, write_identify_outputs};
 pub use search::{grid_search, identify, nelder_mead, Fit, Method, Surface, MAX_GRID_POINTS};
 pub use spec::{
     CaseSpec, Identification, IdentificationFile, NelderMeadSpec, Parameter, RangeSpec, Start,

@@ -48,6 +48,15 @@ pub fn identify_json(file: &Path, p: &Problem, fit: &Fit, wall: f64) -> Value {
     })
 }
 
+/// The name of the mean-RMSE column of the surface and evaluation tables (`mean_rmse_m`, …).
+pub fn rmse_column(p: &Problem) -> String {
+    let unit = match p.id.quantity.unit() {
+        "m/s" => "m_s",
+        u => u,
+    };
+    format!("mean_rmse_{unit}")
+}
+
 /// Write `identify --out DIR`'s files (the folder is created if needed).
 pub fn write_identify_outputs(
     dir: &Path,
@@ -62,11 +71,7 @@ pub fn write_identify_outputs(
         })
     })?;
     caudal_io::write_json_atomic(&dir.join("result.json"), result)?;
-    let unit = match p.id.quantity.unit() {
-        "m/s" => "m_s",
-        u => u,
-    };
-    let rmse_col = format!("mean_rmse_{unit}");
+    let rmse_col = rmse_column(p);
     let names: Vec<&str> = fit.coefficients.iter().map(|c| c.name()).collect();
     let table_of = |evals: &[Evaluation]| {
         let mut t = Table::new();
